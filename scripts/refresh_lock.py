@@ -9,7 +9,7 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-EXTRAS = "dev,sun,mujoco,synthesis,docs,codegen,leo,interval"
+EXTRAS = "dev,sun,mujoco,synthesis,docs,codegen,leo,interval,ident"
 HEADER = """\
 # Versions the test suite passes with, used by the README's install (pip -c) and .ci/run.
 # The package's own dependency ranges (pyproject.toml) stay open for other environments.

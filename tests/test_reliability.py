@@ -367,7 +367,7 @@ def test_identification_says_when_it_fails(
 ) -> None:
     import numpy as np
 
-    from rrs_pin.analysis.ident_data import IdentificationWarning
+    from rrs_pin.analysis.ident_data import IdentificationDataError
     from rrs_pin.analysis.identified_model import IdentifiedModel
 
     from .ident_synthetic import csv_text
@@ -400,14 +400,25 @@ def test_identification_says_when_it_fails(
     assert line.startswith("warning: motor 1: ")
     size = float(line.split("offset of ")[1].split(" N")[0])
     assert 950.0 < size < 1050.0, line
-    assert "standard parameters not physical" in err, err
-    # ... and every use of the model it wrote says so (a warning naming the file)
-    assert main(["--identified", str(model_json), "dynamics", "--law", "2", "--json"]) == 0
+    # its model is physical all the same (the semidefinite completion of its base parameters)
+    from rrs_pin.analysis.identified_model import physical_issues
+
+    assert physical_issues(IdentifiedModel.load(model_json)) == []
+
+    # torques of the wrong sign (all three drives wired backwards): negative masses and
+    # friction, overruled by a distance that is said; the model written is physical, and every
+    # use of it runs without a word on physics
+    flipped = tmp_path / "flipped.csv"
+    flipped.write_text(csv_text(t, q, -tau))
+    assert main(["identify", "--data", str(flipped), "--out", str(model_json)]) == 0
     err = capfd.readouterr().err
-    assert any(
-        x.startswith("warning: ") and str(model_json) in x and "not physical" in x
-        for x in err.splitlines()
-    ), err
+    line = next((x for x in err.splitlines() if "not physical" in x), err)
+    assert "nearest physically consistent" in line and "χ² = " in line, line
+    chi2 = float(line.split("χ² = ")[1].split(" ")[0])
+    assert chi2 > 9.0, line  # beyond 3 σ: the data are overruled, not noise
+    assert physical_issues(IdentifiedModel.load(model_json)) == []
+    assert main(["--identified", str(model_json), "dynamics", "--law", "2", "--json"]) == 0
+    assert "not physical" not in capfd.readouterr().err
 
     # a file inconsistent with its own design: a base parameter that is not K pi
     res.model.save(model_json)  # type: ignore[attr-defined]
@@ -417,12 +428,30 @@ def test_identification_says_when_it_fails(
     model_json.write_text(json.dumps(doc))
     _one_error(capfd, ["--identified", str(model_json), "dynamics", "--law", "2", "--json"],
                "inconsistent", doc["base_parameters"][0]["name"])  # fmt: skip
-    # a negative friction coefficient far outside its std
     doc["base_parameters"][0]["value"] /= 1.5
-    doc["friction"]["parameters"][0]["value"] = -0.5
-    model_json.write_text(json.dumps(doc))
-    with pytest.warns(IdentificationWarning, match="negative"):
+    # a negative friction coefficient, whatever its std: refused, the coefficient named
+    bad = json.loads(json.dumps(doc))
+    bad["friction"]["parameters"][0]["value"] = -1e-3
+    model_json.write_text(json.dumps(bad))
+    name = bad["friction"]["parameters"][0]["name"]
+    _one_error(capfd, ["--identified", str(model_json), "dynamics", "--law", "2", "--json"],
+               "not physical", f"friction {name}", "negative")  # fmt: skip
+    with pytest.raises(IdentificationDataError, match="not physical"):
         IdentifiedModel.load(model_json)
+    # a body that is no rigid body, its base parameters unchanged (a standard parameter K
+    # does not see: crank1's inertia about an axis across the crank): refused, body named
+    from rrs_pin.analysis.ident_regressor import base_parameters
+    from rrs_pin.mechanisms.rrs.model import RrsChainModel
+
+    k_map = base_parameters(RrsChainModel(res.model.design, "full")).K  # type: ignore[attr-defined]
+    names = list(doc["standard_parameters"])
+    unseen = [n for k, n in enumerate(names) if n.startswith("crank1.I") and not k_map[:, k].any()]
+    assert unseen, names
+    bad = json.loads(json.dumps(doc))
+    bad["standard_parameters"][unseen[0]] = -1.0
+    model_json.write_text(json.dumps(bad))
+    _one_error(capfd, ["--identified", str(model_json), "dynamics", "--law", "2", "--json"],
+               "not physical", "body crank1")  # fmt: skip
 
     # a dead torque channel (all zero while its crank moves): refused, nothing written
     dead = tmp_path / "dead.csv"

@@ -41,6 +41,7 @@ __all__ = [
     "hac_covariance",
     "mass_scale_issues",
     "offset_fit",
+    "pseudo_inertia",
     "standard_issues",
     "torque_offsets",
 ]
@@ -192,7 +193,7 @@ def friction_issues(names: list[str], values: FloatArray, std: FloatArray) -> li
     return out
 
 
-def _pseudo_inertia(p: FloatArray) -> FloatArray:
+def pseudo_inertia(p: FloatArray) -> FloatArray:
     """``J`` of Pinocchio's 10 parameters ``m, h, Ixx, Ixy, Iyy, Ixz, Iyz, Izz`` (at the joint
     origin)."""
     m, h = p[0], p[1:4]
@@ -233,7 +234,7 @@ def standard_issues(names: list[str], pi: FloatArray, cov: FloatArray | None = N
     out = []
     for b in range(len(pi) // 10):
         p = np.asarray(pi[10 * b : 10 * b + 10], dtype=float)
-        j = _pseudo_inertia(p)
+        j = pseudo_inertia(p)
         scale = max(float(np.max(np.abs(j))), 1e-300)
         w, v = np.linalg.eigh(j)
         lam, vec = float(w[0]), v[:, 0]
@@ -241,7 +242,7 @@ def standard_issues(names: list[str], pi: FloatArray, cov: FloatArray | None = N
             continue
         s_lam = 0.0
         if cov is not None:
-            grad = np.array([vec @ _pseudo_inertia(np.eye(10)[k]) @ vec for k in range(10)])
+            grad = np.array([vec @ pseudo_inertia(np.eye(10)[k]) @ vec for k in range(10)])
             c = cov[10 * b : 10 * b + 10, 10 * b : 10 * b + 10]
             s_lam = math.sqrt(max(float(grad @ c @ grad), 0.0))
         if s_lam > 0.0 and lam >= -SIGNIFICANCE * s_lam:

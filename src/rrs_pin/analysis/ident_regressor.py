@@ -53,6 +53,7 @@ __all__ = [
     "friction_regressor",
     "friction_torques",
     "joint_loads",
+    "parameter_scale",
     "reactions",
     "set_standard_parameters",
     "standard_names",
@@ -458,15 +459,10 @@ def benchmark(quick: bool = False) -> dict[str, float]:
     }
 
 
-def consistent_map(design: Design, k_map: FloatArray, pi_nom: FloatArray) -> FloatArray:
-    """``P`` with ``π = π_nom + P (π_b − K π_nom)`` the standard parameters closest to nominal.
-
-    Closest in the scaled norm ``Σ ((π_k − π_nom,k)/s_k)²``, ``s_k`` the nominal value or, when
-    smaller, a tenth of the body's typical value (mass ``m``, first moment ``m ℓ``, inertia
-    ``m ℓ²``, with ``ℓ`` = L, l or the platform's size): a base parameter that combines the
-    platform mass and the rods' inertias moves each in proportion to its own size, not the
-    one with the largest coefficient.
-    """
+def parameter_scale(design: Design, pi_nom: FloatArray) -> FloatArray:
+    """Scale ``s_k`` of each standard parameter: its nominal value or, when smaller, a tenth
+    of the body's typical value (mass ``m``, first moment ``m ℓ``, inertia ``m ℓ²``, with
+    ``ℓ`` = L, l or the platform's size)."""
     body_len = [design.L, design.l] * 3 + [max(design.r, design.com_height)]
     s = np.empty_like(pi_nom)
     for b, ell in enumerate(body_len):
@@ -474,6 +470,16 @@ def consistent_map(design: Design, k_map: FloatArray, pi_nom: FloatArray) -> Flo
         m = max(abs(p[0]), 1e-3)
         typ = np.array([m] + [m * ell] * 3 + [m * ell**2] * 6)
         s[10 * b : 10 * b + 10] = np.maximum(np.abs(p), 0.1 * typ)
-    s2 = s**2
+    return s
+
+
+def consistent_map(design: Design, k_map: FloatArray, pi_nom: FloatArray) -> FloatArray:
+    """``P`` with ``π = π_nom + P (π_b − K π_nom)`` the standard parameters closest to nominal.
+
+    Closest in the scaled norm ``Σ ((π_k − π_nom,k)/s_k)²`` (:func:`parameter_scale`): a base
+    parameter that combines the platform mass and the rods' inertias moves each in proportion
+    to its own size, not the one with the largest coefficient.
+    """
+    s2 = parameter_scale(design, pi_nom) ** 2
     ks = k_map * s2
     return np.asarray(ks.T @ np.linalg.inv(ks @ k_map.T))

@@ -19,6 +19,14 @@ the residual is not white and the plain ``(Aᵀ Σ⁻¹ A)⁻¹`` would understa
 dependence of the loads on ``π`` is neglected in the covariance. Parameters the data
 do not excite (pivoted QR of the scaled regressor: ``|R_kk| < rtol |R_00|``) are kept at their
 nominal values and named in a warning.
+
+Physical consistency (:mod:`rrs_pin.analysis.ident_physical`): the model written has friction
+coefficients ``≥ 0`` and standard parameters that are a rigid body each (pseudo-inertia
+``⪰ 0``). When the closest-to-nominal completion is not physical, a semidefinite completion of
+the same base parameters replaces it; when the estimate itself is not physical, it is projected
+on the physical set in its own covariance, and a warning gives the distance when the data had
+to be overruled by more than :data:`~rrs_pin.analysis.ident_checks.SIGNIFICANCE` σ. The fit
+statistics are those of the model written.
 """
 
 from __future__ import annotations
@@ -33,6 +41,7 @@ import scipy.linalg
 from numpy.typing import NDArray
 
 from rrs_pin.analysis.ident_checks import (
+    SIGNIFICANCE,
     dead_channels,
     friction_issues,
     hac_covariance,
@@ -42,6 +51,7 @@ from rrs_pin.analysis.ident_checks import (
     torque_offsets,
 )
 from rrs_pin.analysis.ident_data import IdentificationDataError, IdentificationWarning, PreparedData
+from rrs_pin.analysis.ident_physical import physical_parameters
 from rrs_pin.analysis.ident_regressor import (
     FrictionCoefficients,
     base_parameters,
@@ -51,6 +61,7 @@ from rrs_pin.analysis.ident_regressor import (
     friction_names,
     friction_regressor,
     joint_loads,
+    parameter_scale,
     reactions,
     standard_names,
     standard_parameters,
@@ -118,6 +129,9 @@ def _hac_lag(data: PreparedData) -> int:
     fs = min(r / d for r, d in zip(data.rates, data.decimation, strict=True))
     return math.ceil(fs / data.cutoff)
 
+
+PHYSICAL_ITERATIONS = 8
+"""Load iterations of the constrained least squares, when the estimate is not physical."""
 
 OFFSET_ITERATIONS = 4
 """Load iterations of the offset test's augmented fit."""
@@ -273,8 +287,46 @@ def identify(
                                       pi, k_pinv, pb_nom, pi_nom, per_joint))  # fmt: skip
     cov_std = k_pinv @ cov[:nb, :nb] @ k_pinv.T
     flags += mass_scale_issues(base.names, est[:nb], std[:nb], pb_nom)
-    flags += friction_issues(f_names, est[nb:], std[nb:])
-    flags += standard_issues(standard_names(cc.model), pi, cov_std)
+    issues = friction_issues(f_names, est[nb:], std[nb:])
+    issues += standard_issues(standard_names(cc.model), pi, cov_std)
+    rms_unconstrained = float(np.sqrt(np.mean(resid**2)))
+    scale = parameter_scale(design, pi_nom)
+    phys = physical_parameters(base.K, pi_nom, scale, pi, est, cov, free, names, metric=a_w.T @ a_w)
+    for _ in range(PHYSICAL_ITERATIONS if phys.projected else 0):
+        # constrained least squares at the loads of the projected parameters, until they settle
+        phi = friction_regressor(design, reg, loads_of(phys.standard), per_joint)
+        a_full = np.concatenate([w_b, phi], axis=-1)
+        rhs = tau - a_full[..., fixed] @ x_nom[fixed]
+        a_w = (a_full[..., free] / sigma[None, :, None]).reshape(3 * n, -1)
+        ls = x_nom.copy()
+        ls[free] = np.linalg.lstsq(a_w, (rhs / sigma).reshape(-1), rcond=None)[0]
+        pi_ls = pi_nom + k_pinv @ (ls[:nb] - pb_nom)
+        before = np.concatenate([phys.base, phys.friction])
+        phys = physical_parameters(
+            base.K, pi_nom, scale, pi_ls, ls, cov, free, names, metric=a_w.T @ a_w
+        )
+        after = np.concatenate([phys.base, phys.friction])
+        if np.max(np.abs(after - before) / (np.abs(after) + 1e-6)) < 1e-6:
+            break
+    if phys.completed:
+        est = np.concatenate([phys.base, phys.friction])
+        pi = phys.standard
+        phi = friction_regressor(design, reg, loads_of(pi), per_joint)
+        a_full = np.concatenate([w_b, phi], axis=-1)
+        tau_fit = a_full @ est
+        resid = tau - tau_fit
+    if phys.projected and phys.moved and abs(phys.moved[0][1]) > SIGNIFICANCE:
+        moved = ", ".join(f"{name} {s:+.1f}σ" for name, s in phys.moved[:4])
+        flags.append(
+            "the unconstrained fit is not physical ("
+            + ("; ".join(issues) or "beyond its uncertainty")
+            + "): the model "
+            f"written is the nearest physically consistent one (χ² = {phys.chi2:.3g} over "
+            f"{free.size} parameters; moved: {moved}; RMS residual {rms_unconstrained:.4g} → "
+            f"{float(np.sqrt(np.mean(resid**2))):.4g} N·m). A large χ² means the model does "
+            "not fit the record: calibrate the geometry first (rrs-pin calibrate), check the "
+            "torque constants and gear ratios"
+        )
     for text in flags:
         warnings.warn(text, IdentificationWarning, stacklevel=2)
     a_s = a_full[..., free].reshape(3 * n, -1)
@@ -298,6 +350,7 @@ def identify(
         "decimation": list(data.decimation),
         "notes": list(data.notes),
         "last_relative_change": change,
+        "physical": phys.summary() | {"rms_residual_unconstrained_Nm": rms_unconstrained},
         "flags": flags,
     }
     model = IdentifiedModel(

@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -23,14 +22,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from rrs_pin.analysis.dynamics import DynamicsResult, _check_inputs
 from rrs_pin.analysis.ident_checks import friction_issues, standard_issues
-from rrs_pin.analysis.ident_data import IdentificationDataError, IdentificationWarning
+from rrs_pin.analysis.ident_data import IdentificationDataError
 from rrs_pin.analysis.ident_regressor import (
     FrictionCoefficients,
     base_parameters,
     chain_regressor,
     coefficients_from_vector,
     coefficients_to_vector,
-    consistent_map,
     friction_names,
     friction_regressor,
     friction_torques,
@@ -342,28 +340,22 @@ def prediction_std(ident: IdentifiedModel, t: ArrayLike, x: ArrayLike, xd: Array
     return np.sqrt(np.maximum(np.einsum("nip,pq,niq->ni", a, ident.covariance, a), 0.0))
 
 
-def _standard_covariance(model: IdentifiedModel) -> FloatArray:
-    cc = RrsChainModel(model.design, "full")
-    base = base_parameters(cc)
-    k_pinv = consistent_map(model.design, base.K, standard_parameters(cc.model))
-    nb = len(model.base_names)
-    return np.asarray(k_pinv @ model.covariance[:nb, :nb] @ k_pinv.T)
-
-
 def physical_issues(model: IdentifiedModel) -> list[str]:
-    """Every non-physical value of an identified model (friction, bodies), one line each."""
+    """Every non-physical value of an identified model (friction, bodies), one line each:
+    a negative friction coefficient, a body whose pseudo-inertia is not positive semidefinite
+    (beyond rounding), whatever their standard deviations."""
     names = standard_names(RrsChainModel(model.design, "full").model)
-    return friction_issues(
-        model.friction_names, model.friction_values, model.friction_std
-    ) + standard_issues(names, model.standard, _standard_covariance(model))
+    zero = np.zeros_like(model.friction_values)
+    return friction_issues(model.friction_names, model.friction_values, zero) + standard_issues(
+        names, model.standard
+    )
 
 
 def check_identified_model(model: IdentifiedModel, source: str) -> None:
     """Refuse an identified model that is inconsistent with its design or not physical.
 
     Consistent: parameter names, array shapes, and base parameters equal to ``K π`` of its
-    standard parameters. Not physical (:func:`physical_issues`): an
-    :class:`IdentificationWarning`, not a refusal (see the comment in the code).
+    standard parameters. Physical: :func:`physical_issues` finds nothing.
 
     Raises:
         IdentificationDataError: naming ``source`` and the first problem.
@@ -402,15 +394,12 @@ def check_identified_model(model: IdentifiedModel, source: str) -> None:
             f"base parameter {base.names[k]} = {model.base_values[k]:.6g} is not the "
             f"{kpi[k]:.6g} of its standard parameters (K π): the file is inconsistent"
         )
-    # Not physical: said, not refused. The standard parameters are one completion of the
-    # identified base parameters (K π = β has many solutions), and the README's own
-    # identification of simulated hardware gives a negative c_R and a crank inertia that is
-    # not positive: a refusal would stop the documented workflow. Every use warns.
+    # Not physical: refused. identify() writes physically consistent parameters (friction
+    # >= 0, every body's pseudo-inertia positive semidefinite: analysis.ident_physical), so a
+    # file that is not physical was written by something else or edited.
     issues = physical_issues(model)
     if issues:
-        warnings.warn(
-            f"{source}: not physical: " + "; ".join(issues) + " (efforts computed with it "
-            "all the same; identify a richer record: rrs-pin excite)",
-            IdentificationWarning,
-            stacklevel=3,
+        fail(
+            "not physical: " + "; ".join(issues) + " (identify writes physically consistent "
+            "parameters: re-identify, rrs-pin identify)"
         )
