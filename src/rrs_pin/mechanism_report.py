@@ -33,6 +33,13 @@ from rrs_pin.atomic import direct_writes, write_text_atomic
 __all__ = ["reproduce_mechanism"]
 
 
+def _closure_kind(c: Any) -> str:
+    """``3d``, ``6d``, ``planar``, or the kind with its mask (``3d mask x y``)."""
+    if c.mask is None or c.type_name == "planar":
+        return str(c.type_name)
+    return f"{c.kind} mask {' '.join(c.mask)}"
+
+
 def _model_section(mech: Any) -> tuple[str, dict[str, Any]]:
     chain = mech.chain
     model = chain.model
@@ -42,7 +49,7 @@ def _model_section(mech: Any) -> tuple[str, dict[str, Any]]:
         "actuated": list(mech.actuated),
         "effort_units": list(mech.effort_units),
         "main_coordinates": list(mech.coordinates),
-        "closures": [[c.frame_a, c.frame_b, c.kind] for c in chain.spec.closures],
+        "closures": [[c.frame_a, c.frame_b, _closure_kind(c)] for c in chain.spec.closures],
         "total_mass_kg": mass,
         "gravity_m_s2": mech.gravity.tolist(),
         "sphere_cones_declared": cones,
@@ -55,7 +62,7 @@ def _model_section(mech: Any) -> tuple[str, dict[str, Any]]:
         f"| actuated joints (n = {mech.n_actuated}) | {', '.join(mech.actuated)} |",
         f"| main coordinates (m = {mech.n_coordinates}) | {', '.join(mech.coordinates)} |",
         f"| closures | {len(chain.spec.closures)}: "
-        + ", ".join(f"{c.frame_a}–{c.frame_b} ({c.kind})" for c in chain.spec.closures)
+        + ", ".join(f"{c.frame_a}–{c.frame_b} ({_closure_kind(c)})" for c in chain.spec.closures)
         + " |",
         f"| tree velocities | {model.nv} |",
         f"| total mass | {mass:.4g} kg |",

@@ -5,7 +5,9 @@ URDF link) at the joint placement, with the joint (``hinge``, ``slide``, ``ball`
 ``freejoint``), the inertia of the Pinocchio body (``fullinertia`` about the centre of mass)
 and a site for each frame a closure uses; every closure becomes an ``equality`` (``connect``
 for ``"3d"``, ``weld`` for ``"6d"``) between the two sites, every actuated joint a
-``motor``. MuJoCo rejects a moving body without mass, so masses and inertias are floored by
+``motor``. A masked closure (a loop file's ``mask``, a ``planar`` closure) has no MJCF
+equality (a ``connect`` or a ``weld`` constrains every component): its export is refused,
+naming the closure. MuJoCo rejects a moving body without mass, so masses and inertias are floored by
 the compiler's ``boundmass`` / ``boundinertia`` (1e-9 kg, 1e-12 kg·m²): a massless body of
 the Pinocchio model weighs 1e-9 kg in MuJoCo. The inverse reading is
 :meth:`ClosedChainModel.from_mjcf`.
@@ -22,6 +24,7 @@ import pinocchio as pin
 
 from rrs_pin.atomic import write_text_atomic
 from rrs_pin.core.chain import ClosedChainModel
+from rrs_pin.core.exceptions import ExportRefused
 from rrs_pin.core.validate import check_mjcf_text
 
 __all__ = ["chain_mjcf_string", "write_chain_mjcf"]
@@ -91,7 +94,20 @@ def _mujoco_qpos(chain: ClosedChainModel, q: np.ndarray) -> np.ndarray:
 
 
 def chain_mjcf_string(chain: ClosedChainModel, timestep: float = 1e-3) -> str:
-    """The MJCF text of a loaded chain (see module)."""
+    """The MJCF text of a loaded chain (see module).
+
+    Raises:
+        ExportRefused: a closure is masked (MJCF has no masked equality).
+    """
+    for c in chain.spec.closures:
+        if c.mask is not None:
+            raise ExportRefused(
+                chain.source,
+                "MJCF",
+                f"closure {c.frame_a}/{c.frame_b} is masked (type {c.type_name}, keeps "
+                f"{', '.join(c.mask)}), and an MJCF <connect> or <weld> constrains every "
+                "component: export it without the mask, or keep the URDF and loop file",
+            )
     model = chain.model
     body_name = {}
     for f in model.frames:

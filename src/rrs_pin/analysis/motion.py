@@ -246,11 +246,10 @@ def _columns(mech: Mechanism, res: MotionDynamics) -> tuple[list[str], list[str]
             units.append(u)
     if res.closure_force is not None:
         for label, c in zip(closure_labels(mech), mech.chain.spec.closures, strict=True):
-            cols += [f"f_{label}_{a}" for a in "xyz"]
-            units += ["N"] * 3
-            if c.kind == "6d":
-                cols += [f"m_{label}_{a}" for a in "xyz"]
-                units += ["N·m"] * 3
+            for comp in c.components:  # a masked closure: its kept components only
+                rot = comp.startswith("r")
+                cols.append(f"{'m' if rot else 'f'}_{label}_{comp[-1]}")
+                units.append("N·m" if rot else "N")
     cols += ["sphere_angle_max", "joint_limit_margin", "cond_A", "cond_B"]
     units += ["rad", "rad or m", "-", "-"]
     return cols, units

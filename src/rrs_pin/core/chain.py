@@ -386,7 +386,8 @@ class ClosedChainModel:
 
         Returns:
             ``(tau_a, lam)``: actuated efforts (n_a,) [N·m or N]; closure forces (n_rows,)
-            [N, N·m], the force (and moment) body ``b`` exerts on body ``a``, base axes.
+            [N, N·m], the force (and moment) body ``b`` exerts on body ``a``, base axes
+            (a masked closure: its kept components, ``frame_a`` axes).
         """
         return dynamics.inverse_dynamics(self.chain_model, data, q, v, a)
 

@@ -6,6 +6,14 @@ Every closure is written in the base frame: for a ``"3d"`` closure between frame
 LOCAL_WORLD_ALIGNED frame Jacobians); a ``"6d"`` closure adds ``log3(R_a R_bᵀ)`` with the
 angular rows. Redundant closures (a planar linkage closed by a 3-D point constraint has a row
 that is identically zero) are handled by rank-revealing least squares (:func:`lstsq`).
+
+A **masked** closure (a loop file's ``mask``, a ``planar`` closure) keeps some of its rows,
+written in the axes of its ``frame_a`` (Pinocchio's LOCAL convention for the first frame; a
+mask is meant in the mechanism's own axes): the residual is ``e = R_aᵀ (p_a − p_b)`` and
+``θ = log3(R_bᵀ R_a)``, and its Jacobian is the exact derivative, ``R_aᵀ (J_a − J_b + [p_a −
+p_b]× J_ω,a)`` for ``e`` and ``Jlog3(R_bᵀ R_a) R_aᵀ (J_ω,a − J_ω,b)`` for ``θ`` (the extra
+terms vanish where the whole closure is closed, but not where a mask leaves components free).
+:func:`masked_drift` is the matching ``J̇ v``.
 """
 
 from __future__ import annotations
@@ -19,6 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 from rrs_pin.core.conditioning import SINGULAR_RCOND
 from rrs_pin.core.data import ClosedChainData, ClosureResult
 from rrs_pin.core.exceptions import ClosureNotConverged
+from rrs_pin.core.loops import Closure
 from rrs_pin.core.model import ChainModel, FloatArray
 from rrs_pin.core.task import frame_jacobian, task_error, task_jacobian
 
@@ -30,6 +39,7 @@ __all__ = [
     "continuation",
     "jacobian",
     "lstsq",
+    "masked_drift",
     "neutral",
     "newton",
     "rank_tolerance",
@@ -72,10 +82,85 @@ def residual(model: ChainModel, data: ClosedChainData) -> FloatArray:
     blocks = zip(model.spec.closures, model.closure_frames, model.rows, strict=True)
     for c, (fa, fb), rows in blocks:
         ma, mb = omf[fa], omf[fb]
+        if c.mask is not None:
+            ra = ma.rotation
+            full = np.zeros(6)
+            full[:3] = ra.T @ (ma.translation - mb.translation)
+            if c.kind == "6d":
+                full[3:] = pin.log3(mb.rotation.T @ ra)
+            out[rows] = full[list(c.kept)]
+            continue
         out[rows.start : rows.start + 3] = ma.translation - mb.translation
         if c.kind == "6d":
             out[rows.start + 3 : rows.stop] = pin.log3(ma.rotation @ mb.rotation.T)
     return out
+
+
+def _skew(w: FloatArray) -> FloatArray:
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def _masked_jacobian(
+    model: ChainModel, data: ClosedChainData, c: Closure, fa: int, fb: int
+) -> FloatArray:
+    """The kept rows (len(c.kept) × nv) of a masked closure (see the module)."""
+    ma, mb = data.data.oMf[fa], data.data.oMf[fb]
+    ja, jb = frame_jacobian(model, data, fa), frame_jacobian(model, data, fb)
+    rt = ma.rotation.T
+    full = np.zeros((6, model.nv))
+    e = ma.translation - mb.translation
+    full[:3] = rt @ (ja[:3] - jb[:3] + _skew(e) @ ja[3:])
+    if c.kind == "6d":
+        full[3:] = pin.Jlog3(mb.rotation.T @ ma.rotation) @ rt @ (ja[3:] - jb[3:])
+    return full[list(c.kept)]
+
+
+def _jlog3_rate(theta: FloatArray, theta_d: FloatArray) -> FloatArray:
+    """``d/dt Jlog3`` (3 × 3) at ``log3(R) = theta`` moving at ``theta_d``, with
+    ``Jlog3 = I + ½[θ]× + α(|θ|)[θ]×²``, ``α = 1/θ² − (1 + cos θ)/(2θ sin θ)``."""
+    n = float(np.linalg.norm(theta))
+    w, wd = _skew(theta), _skew(theta_d)
+    if n < 1e-3:  # the series: α = 1/12 + θ²/720, α' = θ/360
+        alpha, d_alpha = 1.0 / 12.0 + n * n / 720.0, n / 360.0
+    else:
+        sn, cs = math.sin(n), math.cos(n)
+        alpha = 1.0 / (n * n) - (1.0 + cs) / (2.0 * n * sn)
+        d_alpha = -2.0 / n**3 + (n * sn * sn + (1.0 + cs) * (sn + n * cs)) / (2.0 * n * n * sn * sn)
+    n_d = float(theta @ theta_d) / n if n > 0.0 else 0.0
+    return np.asarray(0.5 * wd + d_alpha * n_d * (w @ w) + alpha * (wd @ w + w @ wd))
+
+
+def masked_drift(
+    model: ChainModel, data: ClosedChainData, c: Closure, fa: int, fb: int
+) -> FloatArray:
+    """``J̇ v`` of the kept rows of a masked closure, from the velocities and the
+    zero-acceleration pass in ``data`` (``forwardKinematics(q, v, 0)`` then
+    ``updateFramePlacements``): the second derivative of its residual along ``v``."""
+    pm, d = model.pinocchio, data.data
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    ma, mb = d.oMf[fa], d.oMf[fb]
+    va, vb = pin.getFrameVelocity(pm, d, fa, lwa), pin.getFrameVelocity(pm, d, fb, lwa)
+    aa = pin.getFrameClassicalAcceleration(pm, d, fa, lwa)
+    ab = pin.getFrameClassicalAcceleration(pm, d, fb, lwa)
+    rt = ma.rotation.T
+    w_a = va.angular
+    e = ma.translation - mb.translation
+    e_d = va.linear - vb.linear
+    full = np.zeros(6)
+    # d²/dt² R_aᵀ e = R_aᵀ (ë − ω̇_a × e − 2 ω_a × ė + ω_a × (ω_a × e))
+    e_dd = aa.linear - ab.linear
+    full[:3] = rt @ (
+        e_dd - np.cross(aa.angular, e) - 2.0 * np.cross(w_a, e_d) + np.cross(w_a, np.cross(w_a, e))
+    )
+    if c.kind == "6d":
+        rel = mb.rotation.T @ ma.rotation
+        theta = pin.log3(rel)
+        jl = pin.Jlog3(rel)
+        dw = va.angular - vb.angular
+        w_loc = rt @ dw  # Ṙ = R [w_loc]×
+        w_loc_d = rt @ (aa.angular - ab.angular - np.cross(w_a, dw))
+        full[3:] = jl @ w_loc_d + _jlog3_rate(theta, jl @ w_loc) @ w_loc
+    return full[list(c.kept)]
 
 
 def jacobian(model: ChainModel, data: ClosedChainData) -> FloatArray:
@@ -89,6 +174,9 @@ def jacobian(model: ChainModel, data: ClosedChainData) -> FloatArray:
     jac = np.empty((model.n_rows, model.nv))
     blocks = zip(model.spec.closures, model.closure_frames, model.rows, strict=True)
     for c, (fa, fb), rows in blocks:
+        if c.mask is not None:
+            jac[rows] = _masked_jacobian(model, data, c, fa, fb)
+            continue
         d = frame_jacobian(model, data, fa) - frame_jacobian(model, data, fb)
         jac[rows] = d[:3] if c.kind == "3d" else d
     return jac
@@ -105,12 +193,16 @@ def constraint_jacobian(
 ) -> FloatArray:
     """The closure Jacobian (n_rows × nv): the derivative of :func:`closure_residual` along
     ``pin.integrate(q, v)``; ``world=False`` rotates each block into the axes of its
-    ``frame_a`` (Pinocchio's LOCAL convention for the first frame)."""
+    ``frame_a`` (Pinocchio's LOCAL convention for the first frame; a masked closure's rows
+    are in those axes either way)."""
     qq = np.asarray(q, dtype=float)
     update(model, data, qq)
     jac = jacobian(model, data)
     if not world:
-        for (fa, _), rows in zip(model.closure_frames, model.rows, strict=True):
+        blocks = zip(model.spec.closures, model.closure_frames, model.rows, strict=True)
+        for c, (fa, _), rows in blocks:
+            if c.mask is not None:
+                continue
             rt = data.data.oMf[fa].rotation.T
             for s in range(rows.start, rows.stop, 3):
                 jac[s : s + 3] = rt @ jac[s : s + 3]

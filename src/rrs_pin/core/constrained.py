@@ -27,6 +27,12 @@ state ``y = (q, v)`` of the open tree:
 1-4e-5 at 1e-9, 0.7-3e-2 at 1e-12), while ``constraintDynamics`` reaches 3e-14 at any
 ``μ ≤ 1e-6`` for the same cost.
 
+**Masked closures** (a loop file's ``mask``, a ``planar`` closure): Pinocchio's
+``RigidConstraintModel`` constrains all 3 or 6 components, and the components a mask leaves
+free are not in general redundant, so ``constraintDynamics`` would impose constraints the
+mechanism does not have. A chain with a masked closure uses the dense KKT solve throughout
+(``solver == "kkt"``), on the masked rows and their drift (:mod:`rrs_pin.core.closure`).
+
 **Closure drift.** An integrator of ``(q, v)`` lets the closures drift by its local error.
 :meth:`ConstrainedEngine.project` maps a state back onto the constraint manifold: Newton on
 the passive coordinates with the actuated ones fixed (``close_loops``), then ``v ← G v_a``.
@@ -212,7 +218,8 @@ class ConstrainedEngine:
 
     Attributes:
         massless: the tree mass matrix is singular (massless bodies).
-        solver: ``"constraintDynamics"``, ``"regularised"`` (massless bodies) or ``"kkt"``.
+        solver: ``"constraintDynamics"``, ``"regularised"`` (massless bodies) or ``"kkt"``
+            (asked for, or a chain with a masked closure).
         evaluations: right-hand sides evaluated; projections: states projected.
     """
 
@@ -247,6 +254,8 @@ class ConstrainedEngine:
         if solver not in (None, "kkt"):
             raise ValueError(f"unknown solver {solver!r}: use 'kkt' or leave the default")
         self.solver = solver or ("regularised" if self.massless else "constraintDynamics")
+        if model.masked:  # Pinocchio has no masked constraint: the KKT on the kept rows
+            self.solver = "kkt"
         self._eps = _ARMATURE * float(np.max(np.diag(m_ref)))
         self._reg = pin.Model(pm)  # the armature copy; the chain's model is never written
         self._reg.armature = np.asarray(pm.armature) + self._eps

@@ -3,7 +3,8 @@
 - :func:`inverse_dynamics`: projected RNEA, ``τ = rnea(q, v, a)`` on the open tree, then
   ``J_pᵀ λ = τ_p`` and ``τ_a = τ_a,tree − J_aᵀ λ`` (``= Gᵀ τ``); redundant closures share
   their load by minimum norm. ``λ`` is the force (and moment) body ``b`` exerts on body ``a``
-  at the closure point, base axes.
+  at the closure point, base axes (a masked closure: its kept components, in the axes of its
+  ``frame_a``).
 - :func:`statics`: the same at rest, with a wrench on the end-effector frame.
 - :func:`friction_efforts`: SPEC §6's law per joint and per closure, declared by the loop file
   (:class:`~rrs_pin.core.loops.FrictionSpec`): ``M_f = −(c w + μ_j (d/2) F w/√(|w|² + ε²))``
@@ -51,7 +52,8 @@ def inverse_dynamics(
 
     Returns:
         ``(tau_a, lam)``: actuated efforts (n_a,) [N·m or N]; closure forces (n_rows,)
-        [N, N·m], the force (and moment) body ``b`` exerts on body ``a``, base axes.
+        [N, N·m], the force (and moment) body ``b`` exerts on body ``a``, base axes
+        (a masked closure: its kept components, ``frame_a`` axes).
 
     Raises:
         SingularConfiguration: the passive closure Jacobian does not have full column rank.
@@ -148,14 +150,21 @@ def closure_forces_as_external(
     placements: ``+λ`` on ``frame_a``'s body, ``−λ`` on ``frame_b``'s, at the closure point."""
     pm, d = model.pinocchio, data.data
     fext = [pin.Force.Zero() for _ in range(pm.njoints)]
-    k = 0
-    for c, (fa, fb) in zip(model.spec.closures, model.closure_frames, strict=True):
-        n = 3 if c.kind == "3d" else 6
+    blocks = zip(model.spec.closures, model.closure_frames, model.rows, strict=True)
+    for c, (fa, fb), rows in blocks:
         f = np.zeros(6)
-        f[:n] = lam[k : k + n]
-        k += n
-        for fid, sign in ((fa, 1.0), (fb, -1.0)):
-            p = d.oMf[fid].translation
+        points = (d.oMf[fa].translation, d.oMf[fb].translation)
+        if c.mask is None:
+            f[: rows.stop - rows.start] = lam[rows]
+        else:  # frame_a's axes; the force acts at p_b on both bodies (Jᵀλ, rrs_pin.core.closure)
+            ma, mb = d.oMf[fa], d.oMf[fb]
+            loc = np.zeros(6)
+            loc[list(c.kept)] = lam[rows]
+            f[:3] = ma.rotation @ loc[:3]
+            if c.kind == "6d":
+                f[3:] = ma.rotation @ (pin.Jlog3(mb.rotation.T @ ma.rotation).T @ loc[3:])
+            points = (mb.translation, mb.translation)
+        for fid, sign, p in ((fa, 1.0, points[0]), (fb, -1.0, points[1])):
             world = pin.Force(sign * f[:3], sign * (f[3:] + np.cross(p, f[:3])))
             j = pm.frames[fid].parentJoint
             fext[j] = fext[j] + d.oMi[j].actInv(world)
@@ -226,5 +235,5 @@ def friction_efforts(
         if jf is None or cl.kind != "3d":
             continue
         jw = (frame_jacobian(model, data, fa) - frame_jacobian(model, data, fb))[3:]
-        add(jw @ v, jw @ g, jf, float(np.linalg.norm(lam[rows.start : rows.start + 3])))
+        add(jw @ v, jw @ g, jf, float(np.linalg.norm(lam[rows])))  # the kept force rows
     return qf, power

@@ -17,7 +17,15 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from rrs_pin.core.closure import close_loops, continuation, jacobian, lstsq, newton, update
+from rrs_pin.core.closure import (
+    close_loops,
+    continuation,
+    jacobian,
+    lstsq,
+    masked_drift,
+    newton,
+    update,
+)
 from rrs_pin.core.conditioning import reciprocal_condition, singular
 from rrs_pin.core.data import ClosedChainData, ClosureResult
 from rrs_pin.core.exceptions import JointLimitViolated
@@ -172,6 +180,9 @@ def drift(
     jd = np.empty(model.n_rows)
     blocks = zip(model.spec.closures, model.closure_frames, model.rows, strict=True)
     for c, (fa, fb), rows in blocks:
+        if c.mask is not None:  # rows in frame_a's axes: rrs_pin.core.closure
+            jd[rows] = masked_drift(model, data, c, fa, fb)
+            continue
         aa = pin.getFrameClassicalAcceleration(pm, d, fa, lwa)
         ab = pin.getFrameClassicalAcceleration(pm, d, fb, lwa)
         jd[rows.start : rows.start + 3] = aa.linear - ab.linear

@@ -16,7 +16,13 @@ import pinocchio as pin
 
 from rrs_pin.core.build import build_model
 from rrs_pin.core.exceptions import InvalidLoopFile, InvalidRobot
-from rrs_pin.core.loops import Closure, LoopSpec, parse_loops, read_loops_document
+from rrs_pin.core.loops import (
+    Closure,
+    LoopSpec,
+    parse_loops,
+    read_loops_document,
+    with_closures,
+)
 from rrs_pin.core.model import ChainModel
 from rrs_pin.core.validate import check_model, compile_mjcf
 
@@ -84,6 +90,18 @@ def _merged(
                 )
             doc = {**doc, "name_mot": list(actuated)}
         spec = parse_loops(doc)
+    if spec.closing_types:  # a type or mask for each <equality> of the MJCF
+        spec = with_closures(spec, closures, "the MJCF's <equality> elements")
+        closures, spec = spec.closures, dataclasses.replace(spec, closures=())
+    # a loop-file closure the MJCF has is not repeated; its type and mask are the file's
+    own = {(c.frame_b, c.frame_a): c for c in spec.closures}
+    own |= {(c.frame_a, c.frame_b): c for c in spec.closures}
+
+    def kept(c: Closure) -> Closure:
+        o = own.get((c.frame_a, c.frame_b))
+        return c if o is None or (o.kind, o.mask) == (c.kind, c.mask) else o
+
+    closures = tuple(kept(c) for c in closures)
     seen = {(c.frame_a, c.frame_b) for c in closures}
     seen |= {(b, a) for a, b in seen}
     extra = tuple(c for c in spec.closures if (c.frame_a, c.frame_b) not in seen)

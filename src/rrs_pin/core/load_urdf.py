@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -13,7 +12,7 @@ import pinocchio as pin
 from rrs_pin.core.build import build_model
 from rrs_pin.core.exceptions import InvalidLoopFile, InvalidRobot
 from rrs_pin.core.inputs import read_input_text
-from rrs_pin.core.loops import LoopSpec, closing_frame_pairs, load_loops
+from rrs_pin.core.loops import LoopSpec, closing_frame_pairs, load_loops, with_closures
 from rrs_pin.core.model import ChainModel
 from rrs_pin.core.validate import build_urdf_model
 
@@ -101,7 +100,13 @@ def resolve_loops(
     pairs = closing_frame_pairs(f.name for f in model.frames)
     if spec is not None:
         if not spec.closures and pairs:  # onshape-to-robot: the frames say where
-            spec = dataclasses.replace(spec, closures=pairs)
+            spec = with_closures(spec, pairs, "the closing_* frame pairs")
+        elif spec.closing_types:
+            raise InvalidLoopFile(
+                "closed_loop",
+                "type (or mask) given without closed_loop, and the robot has no closing_* "
+                "frame pairs: give closed_loop",
+            )
         return spec
     where = f" beside {urdf_path}" if urdf_path is not None else ""
     if pairs:

@@ -4,7 +4,8 @@ The format is the Extended-URDF YAML of Gepetto's example-parallel-robots
 (``robots/*/robot.yaml``)::
 
     closed_loop: [[rod1_tip, platform_A1], [rod2_tip, platform_A2]]
-    type: ['3d', '3d']            # one per loop: '3d' (point contact) or '6d' (weld)
+    type: ['3d', '3d']            # one per loop: '3d' (point contact), '6d' (weld), 'planar'
+    mask: [null, [x, z]]          # optional: the components a closure constrains
     name_mot: [B1, B2]            # actuated joints
     joint_name: [knee1]           # optional joint overrides ...
     joint_type: [SPHERICAL]       # ... one type per name (JOINT_TYPES: UJOINT_XY, FIXED, ...)
@@ -35,6 +36,16 @@ Two keys hold what a URDF cannot:
   A joint without ``d`` is a slider: ``f = −(c w + μ F w/√(w² + ε²))``. An entry may set its
   own ``eps``. A loop file without ``friction`` declares a frictionless robot.
 
+Masked closures (``mask``, and the ``planar`` type): Pinocchio's ``RigidConstraintModel`` has
+``CONTACT_3D`` and ``CONTACT_6D`` only, so a closure that constrains fewer components (a planar
+linkage, whose out-of-plane rows are redundant) keeps a subset of the rows, chosen by rrs-pin.
+A masked closure is written in the axes of its ``frame_a`` (Pinocchio's ``LOCAL`` convention for
+the first frame of a ``RigidConstraintModel``): the residual is ``R_aᵀ (p_a − p_b)`` and
+``log3(R_bᵀ R_a)``, and the components are named ``x, y, z`` (translations) and ``rx, ry, rz``
+(rotations) of those axes. ``planar`` is a ``6d`` closure keeping ``x, y, rz``: the weld of a
+planar mechanism whose plane is the ``x``-``y`` plane of ``frame_a``. A mask that keeps every
+component is no mask (the closure stays in base axes).
+
 Loops can also be read from an MJCF file (``<equality>``, see
 :meth:`rrs_pin.core.chain.ClosedChainModel.from_mjcf`) or, when the loop file lists no
 ``closed_loop``, from onshape-to-robot's ``closing_<name>_1`` / ``closing_<name>_2`` frame
@@ -43,6 +54,7 @@ pairs of the URDF (the loop file then only names the actuated joints and the tas
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import re
@@ -57,6 +69,8 @@ from rrs_pin.core.exceptions import InvalidLoopFile
 from rrs_pin.core.inputs import read_input_text
 
 __all__ = [
+    "MASK_COMPONENTS",
+    "PLANAR_MASK",
     "POSE_COORDINATES",
     "Closure",
     "Cone",
@@ -68,6 +82,7 @@ __all__ = [
     "load_loops",
     "parse_loops",
     "read_loops_document",
+    "with_closures",
 ]
 
 POSE_COORDINATES = ("alpha", "beta", "gamma", "X", "Y", "Z")
@@ -91,6 +106,13 @@ locks the joint at 0 (its bodies are merged, its frames kept)."""
 
 ClosureKind = Literal["3d", "6d"]
 
+MASK_COMPONENTS = ("x", "y", "z", "rx", "ry", "rz")
+"""The components of a closure a ``mask`` names: translations along and rotations about the
+axes of the closure's ``frame_a``."""
+PLANAR_MASK = ("x", "y", "rz")
+"""The components of a ``planar`` closure: a weld in the ``x``-``y`` plane of ``frame_a``."""
+CLOSURE_TYPES = ("3d", "6d", "planar")
+
 
 @dataclass(frozen=True)
 class Closure:
@@ -100,15 +122,60 @@ class Closure:
         frame_a, frame_b: frame names; the closure makes their origins coincide ("3d") or
             their placements coincide ("6d").
         kind: ``"3d"`` or ``"6d"``.
+        mask: the components kept (names from :data:`MASK_COMPONENTS`, in that order), in the
+            axes of ``frame_a``; ``None``: all of them, in base axes (an unmasked closure).
+            A mask that keeps every component is stored as ``None``.
     """
 
     frame_a: str
     frame_b: str
     kind: ClosureKind = "3d"
+    mask: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in ("3d", "6d"):
             raise InvalidLoopFile("type", f"{self.kind!r} is not '3d' or '6d'")
+        if self.mask is None:
+            return
+        where = f"closure {self.frame_a}/{self.frame_b}" if self.frame_a else "a closing_* closure"
+        names = list(self.mask)
+        for n in names:
+            if n not in MASK_COMPONENTS:
+                raise InvalidLoopFile(
+                    "mask", f"{where}: {n!r} is not one of {', '.join(MASK_COMPONENTS)}"
+                )
+        if len(set(names)) != len(names):
+            raise InvalidLoopFile("mask", f"{where}: a component is listed twice")
+        if self.kind == "3d" and any(n.startswith("r") for n in names):
+            rot = [n for n in names if n.startswith("r")]
+            raise InvalidLoopFile(
+                "mask",
+                f"{where}: {', '.join(rot)} asks for a rotation, but a '3d' closure constrains "
+                "translations only (x, y, z); use a '6d' closure",
+            )
+        if not names:
+            raise InvalidLoopFile("mask", f"{where}: the mask keeps no component")
+        kept = tuple(n for n in MASK_COMPONENTS if n in names)
+        full = MASK_COMPONENTS[:3] if self.kind == "3d" else MASK_COMPONENTS
+        object.__setattr__(self, "mask", None if kept == full else kept)
+
+    @property
+    def components(self) -> tuple[str, ...]:
+        """The names of the closure's rows: the mask, or every component of its kind."""
+        if self.mask is not None:
+            return self.mask
+        return MASK_COMPONENTS[:3] if self.kind == "3d" else MASK_COMPONENTS
+
+    @property
+    def kept(self) -> tuple[int, ...]:
+        """The indices of :attr:`components` in :data:`MASK_COMPONENTS` (0-2 translations,
+        3-5 rotations)."""
+        return tuple(MASK_COMPONENTS.index(n) for n in self.components)
+
+    @property
+    def type_name(self) -> str:
+        """The loop file's ``type``: ``planar`` for a ``6d`` closure with the planar mask."""
+        return "planar" if self.kind == "6d" and self.mask == PLANAR_MASK else self.kind
 
 
 def _number(key: str, value: Any, what: str) -> float:
@@ -242,6 +309,9 @@ class LoopSpec:
         default_task: the file gives neither ``end_effector`` nor ``main_coordinates``: on a
             robot without a ``platform`` frame the main coordinates are then the actuated
             joints (a task frame is needed only by the commands that use one).
+        closing_types: the ``type`` and ``mask`` of a file without ``closed_loop``, one
+            closure each (frame names empty), for the closures the robot file brings:
+            onshape-to-robot's ``closing_*`` frame pairs, an MJCF's ``<equality>`` elements.
     """
 
     closures: tuple[Closure, ...]
@@ -254,6 +324,7 @@ class LoopSpec:
     cones: tuple[Cone | None, ...] = ()
     friction: FrictionSpec | None = None
     default_task: bool = False
+    closing_types: tuple[Closure, ...] = ()
 
     def __post_init__(self) -> None:
         if len(self.actuated) == 0:
@@ -310,6 +381,7 @@ def _parse(doc: Any) -> LoopSpec:
         "gravity",
         "cones",
         "friction",
+        "mask",
     }
     for key in doc:
         if key not in known:
@@ -322,17 +394,27 @@ def _parse(doc: Any) -> LoopSpec:
     ):
         raise InvalidLoopFile("closed_loop", "must be a list of [frame_a, frame_b] pairs")
     types = _str_list(doc, "type", required=bool(loops))
-    if len(types) != len(loops):
+    for t in types:
+        if t.lower() not in CLOSURE_TYPES:
+            raise InvalidLoopFile("type", f"{t!r} is not '3d', '6d' or 'planar'")
+    masks = _parse_masks(doc.get("mask"))
+    if loops and len(types) != len(loops):
         raise InvalidLoopFile(
             "type", f"{len(types)} types for {len(loops)} loops: give one per loop"
         )
-    for t in types:
-        if t.lower() not in ("3d", "6d"):
-            raise InvalidLoopFile("type", f"{t!r} is not '3d' or '6d'")
-    closures = tuple(
-        Closure(a, b, "3d" if t.lower() == "3d" else "6d")
-        for (a, b), t in zip(loops, types, strict=True)
+    n = len(loops) if loops else max(len(types), len(masks))
+    if types and masks and len(masks) != len(types):
+        raise InvalidLoopFile(
+            "mask", f"{len(masks)} masks for {n} loops: give one per loop (null: no mask)"
+        )
+    if not types:
+        types = ["3d"] * len(masks)  # the closures a robot file brings are points by default
+    pairs = loops if loops else [["", ""]] * n
+    built = tuple(
+        _closure(a, b, t, masks[k] if masks else None)
+        for k, ((a, b), t) in enumerate(zip(pairs, types, strict=True))
     )
+    closures = built if loops else ()
     actuated = tuple(_str_list(doc, "name_mot", required=True))
     names = _str_list(doc, "joint_name", required=False)
     jtypes = _str_list(doc, "joint_type", required=False)
@@ -373,7 +455,59 @@ def _parse(doc: Any) -> LoopSpec:
         joint_overrides=tuple(zip(names, (t.upper() for t in jtypes), strict=True)),
         home=tuple(home),
         default_task="end_effector" not in doc and "main_coordinates" not in doc,
+        closing_types=() if loops else built,
     )
+
+
+def _closure(a: str, b: str, type_name: str, mask: Any) -> Closure:
+    """The closure of one loop: its ``type`` and its ``mask`` (names or booleans, or None)."""
+    t = type_name.lower()
+    where = f"closure {a}/{b}" if a else "a closing_* closure"
+    if t == "planar":
+        if mask is not None:
+            raise InvalidLoopFile(
+                "mask",
+                f"{where}: type 'planar' already sets the mask {list(PLANAR_MASK)}: give null",
+            )
+        return Closure(a, b, "6d", PLANAR_MASK)
+    kind: ClosureKind = "3d" if t == "3d" else "6d"
+    if mask is None:
+        return Closure(a, b, kind)
+    if all(isinstance(m, bool) for m in mask):
+        if len(mask) not in (3, 6) or (kind == "6d" and len(mask) != 6):
+            n = "3 or 6" if kind == "3d" else "6"
+            raise InvalidLoopFile(
+                "mask",
+                f"{where}: {len(mask)} booleans; a '{kind}' closure takes {n} "
+                f"(in the order {', '.join(MASK_COMPONENTS)})",
+            )
+        mask = [c for c, keep in zip(MASK_COMPONENTS, mask, strict=False) if keep]
+    return Closure(a, b, kind, tuple(mask))
+
+
+def _parse_masks(doc: Any) -> list[list[Any] | None]:
+    """The ``mask`` key: one entry per loop, ``null`` or a list of names or of booleans."""
+    if doc is None:
+        return []
+    if not isinstance(doc, list):
+        raise InvalidLoopFile("mask", "must be a list with one mask (or null) per loop")
+    out: list[list[Any] | None] = []
+    for k, item in enumerate(doc):
+        if item is None:
+            out.append(None)
+            continue
+        if isinstance(item, str):
+            item = [item]
+        if not isinstance(item, list) or not (
+            all(isinstance(m, str) for m in item) or all(isinstance(m, bool) for m in item)
+        ):
+            raise InvalidLoopFile(
+                "mask",
+                f"loop {k + 1}: a mask is a list of names ({', '.join(MASK_COMPONENTS)}) or of "
+                f"booleans, got {item!r}",
+            )
+        out.append(list(item))
+    return out
 
 
 def _mapping(key: str, value: Any, allowed: set[str], what: str) -> dict[str, Any]:
@@ -478,11 +612,17 @@ def dump_loops(spec: LoopSpec) -> str:
     def flow(items: Iterable[Any]) -> str:
         return "[" + ", ".join(_scalar(x) for x in items) + "]"
 
+    closures = spec.closures or spec.closing_types  # without closed_loop: the types only
     lines = [
         "closed_loop: [" + ", ".join(flow([c.frame_a, c.frame_b]) for c in spec.closures) + "]",
-        "type: " + flow(c.kind for c in spec.closures),
-        "name_mot: " + flow(spec.actuated),
+        "type: " + flow(c.type_name for c in closures),
     ]
+    if any(c.mask is not None and c.type_name != "planar" for c in closures):
+        masks = [
+            "null" if c.mask is None or c.type_name == "planar" else flow(c.mask) for c in closures
+        ]
+        lines.append("mask: [" + ", ".join(masks) + "]")
+    lines.append("name_mot: " + flow(spec.actuated))
     if spec.joint_overrides:
         lines.append("joint_name: " + flow(n for n, _ in spec.joint_overrides))
         lines.append("joint_type: " + flow(t for _, t in spec.joint_overrides))
@@ -552,3 +692,25 @@ def closing_frame_pairs(frame_names: Iterable[str]) -> tuple[Closure, ...]:
         if m and f"closing_{m.group(1)}_2" in names:
             out.append(Closure(n, f"closing_{m.group(1)}_2", "3d"))
     return tuple(out)
+
+
+def with_closures(spec: LoopSpec, closures: tuple[Closure, ...], where: str) -> LoopSpec:
+    """``spec`` closed by the closures a robot file brings (``where`` names them), with the
+    ``type`` and ``mask`` the file gives without ``closed_loop`` applied in order.
+
+    Raises:
+        InvalidLoopFile: the numbers of types (or masks) and of closures differ.
+    """
+    types = spec.closing_types
+    if not types:
+        return dataclasses.replace(spec, closures=closures)
+    if len(types) != len(closures):
+        raise InvalidLoopFile(
+            "type" if any(t.mask is None for t in types) else "mask",
+            f"{len(types)} types (or masks) without closed_loop for the {len(closures)} "
+            f"closures of {where}: give one per closure",
+        )
+    out = tuple(
+        Closure(c.frame_a, c.frame_b, t.kind, t.mask) for c, t in zip(closures, types, strict=True)
+    )
+    return dataclasses.replace(spec, closures=out, closing_types=())

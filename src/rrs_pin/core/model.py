@@ -64,11 +64,14 @@ class ChainModel:
         spec: the loop file.
         source: where the model came from (path, ``"<string>"``, ``"<design>"``).
         urdf_text: the URDF text (``None`` for an MJCF model).
-        constraint_models: one :class:`pinocchio.RigidConstraintModel` per closure.
+        constraint_models: one :class:`pinocchio.RigidConstraintModel` per closure (a masked
+            closure's is the full ``CONTACT_3D`` or ``CONTACT_6D``: Pinocchio 4 has no masked
+            constraint, so its rows are selected by :mod:`rrs_pin.core.closure`).
         closure_frames: ``(frame_a, frame_b)`` ids per closure.
-        rows: the rows of each closure in the stacked residual (3 per "3d", 6 per "6d").
+        rows: the rows of each closure in the stacked residual (3 per "3d", 6 per "6d", the
+            kept components of a masked closure).
         n_rows: number of closure rows.
-        all_3d: every closure is a point (spherical) closure.
+        all_3d: every closure is an unmasked point (spherical) closure.
         actuated_q, actuated_v: configuration / velocity indices of the actuated joints.
         passive_v: the other velocity indices.
         coordinates: ``(kind, index)`` per main coordinate: ``("joint", joint_id)`` or
@@ -162,6 +165,11 @@ class ChainModel:
     def frames_b(self) -> tuple[int, ...]:
         """``frame_b`` id of every closure."""
         return tuple(b for _, b in self.closure_frames)
+
+    @property
+    def masked(self) -> bool:
+        """Some closure keeps only part of its rows (a ``mask``, a ``planar`` closure)."""
+        return any(c.mask is not None for c in self.spec.closures)
 
     @property
     def has_friction(self) -> bool:
@@ -333,7 +341,7 @@ def raw_model(
     rows: list[slice] = []
     k = 0
     for c in spec.closures:
-        n = 3 if c.kind == "3d" else 6
+        n = len(c.components)  # a masked closure keeps the rows of its mask
         rows.append(slice(k, k + n))
         k += n
     act_q: list[int] = []
@@ -416,7 +424,7 @@ def raw_model(
         closure_frames=closure_frames,
         rows=tuple(rows),
         n_rows=k,
-        all_3d=all(c.kind == "3d" for c in spec.closures),
+        all_3d=all(c.kind == "3d" and c.mask is None for c in spec.closures),
         actuated_q=readonly(act_q, int),
         actuated_v=act_v_arr,
         passive_v=readonly(np.setdiff1d(np.arange(model.nv), act_v_arr), int),

@@ -54,7 +54,7 @@ class ChainDynamicsResult:
         q, qd, qdd: actuated coordinates and derivatives (N, n_a).
         Q: frictionless actuated efforts (N, n_a) [N·m or N]; Qf friction part; Qm = Q + Qf.
         closure_force: force (and moment) of every closure on its ``frame_a``, base axes
-            (N, n_rows) [N, N·m].
+            (a masked closure: its kept components, ``frame_a`` axes) (N, n_rows) [N, N·m].
         pose: ``(α, β, γ, X, Y, Z)`` of the end effector (N, 6), NaN without one.
         coordinate_names, actuated_names: labels.
         with_friction: whether friction was included.

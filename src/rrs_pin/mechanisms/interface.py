@@ -289,8 +289,8 @@ class MotionDynamics:
         with_friction: friction applied (False also when the mechanism declares none).
         friction_epsilon: the Coulomb smoothing velocity used [rad/s] (None without friction).
         closure_force: force (and moment, 6d closures) of each closure's second body on its
-            first (``frame_b`` on ``frame_a``) at the closure point, base axes (N, rows)
-            [N, N·m].
+            first (``frame_b`` on ``frame_a``) at the closure point, base axes (a masked
+            closure: its kept components, ``frame_a`` axes) (N, rows) [N, N·m].
         detail: the implementation's own result (more columns, e.g. the 3-RRS reactions
             V, H, or a loaded chain's closure forces), for the CSV writers.
     """

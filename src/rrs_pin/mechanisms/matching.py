@@ -42,15 +42,16 @@ def chain_deviation(chain: ClosedChainModel, ref: ClosedChainModel) -> float | N
     """Largest numeric difference between two chains, or ``None`` if their structure differs.
 
     Compared: joint tree, joint types, joint placements, inertias (mass, centre of mass,
-    rotational inertia), the position limits of every 1-dof joint, closure kinds, frames and
-    placements, actuated joints, task frame, main coordinates and gravity.
+    rotational inertia), the position limits of every 1-dof joint, closure kinds and masks,
+    frames and placements, actuated joints, task frame, main coordinates and gravity.
     """
     a, b = chain.model, ref.model
     if (a.nq, a.nv, a.njoints) != (b.nq, b.nv, b.njoints):
         return None
     if tuple(chain.spec.main_coordinates) != tuple(ref.spec.main_coordinates):
         return None
-    if [c.kind for c in chain.spec.closures] != [c.kind for c in ref.spec.closures]:
+    kinds = [(c.kind, c.mask) for c in chain.spec.closures]
+    if kinds != [(c.kind, c.mask) for c in ref.spec.closures]:
         return None
     if not np.array_equal(chain.actuated_v, ref.actuated_v):
         return None

@@ -45,7 +45,7 @@ def _snap(value: object, ref: object, tol: float = 1e-12) -> object:
 def _candidate(chain: ClosedChainModel, base: Design) -> tuple[Design, Variant] | None:
     model = chain.model
     spec = chain.spec
-    if len(spec.closures) != 3 or any(c.kind != "3d" for c in spec.closures):
+    if len(spec.closures) != 3 or any(c.kind != "3d" or c.mask for c in spec.closures):
         return None
     if len(spec.actuated) != 3 or tuple(spec.main_coordinates) != ("alpha", "beta", "Z"):
         return None
