@@ -145,3 +145,153 @@ def test_own_kinematics_closes_at_q0():
     xz, _ = own_dgm([0.0, 0.0])
     np.testing.assert_allclose(xz, [0.4, 0.0], atol=1e-15)
     np.testing.assert_allclose(own_igm(xz), [0.0, 0.0], atol=1e-15)
+
+
+# ----------------------------------------------------------------------------- loading, rank
+@pytest.mark.parametrize(
+    ("which", "rows"), [("planar", 3), ("mask6", 3), ("point", 2), ("6d", 6), ("point3d", 3)]
+)
+def test_rows_rank_and_the_kinematic_matrices(tmp_path, which, rows):
+    """The masked closures keep full row rank (no redundant row); the full ones do not. A and
+    B are 2 × 2 and satisfy A ẋ = B q̇_a with the own DGM's derivative."""
+    chain = _chain(tmp_path, which)
+    cm = chain.chain_model
+    assert cm.n_rows == rows and cm.idle_dof == 0
+    data = chain.create_data()
+    theta = np.array([0.3, -0.2])
+    q = chain.dgm(data, theta).q
+    assert np.max(np.abs(chain.closure_residual(data, q))) < 1e-12
+    jac = chain.constraint_jacobian(data, q)
+    s = np.linalg.svd(jac, compute_uv=False)
+    rank = int(np.sum(s > 1e-10 * s[0]))
+    assert rank == (2 if which.startswith("point") else 3)  # the planar constraints
+    assert (rank == rows) == (which in ("planar", "mask6", "point"))  # full row rank
+    km = chain.kinematic_matrices(data, q)
+    assert km.A.shape == (2, 2) and km.B.shape == (2, 2)
+    h = 1e-6
+    dx = np.column_stack(
+        [(own_dgm(theta + h * e)[0] - own_dgm(theta - h * e)[0]) / (2 * h) for e in np.eye(2)]
+    )
+    np.testing.assert_allclose(km.A @ dx, km.B, atol=1e-7)
+    assert not chain.flags(data, q).near_singularity
+
+
+def test_planar_keeps_x_y_rz_of_frame_a(tmp_path):
+    spec = _chain(tmp_path, "planar").spec
+    (c,) = spec.closures
+    assert (c.kind, c.mask, c.type_name, c.kept) == ("6d", ("x", "y", "rz"), "planar", (0, 1, 5))
+    assert _chain(tmp_path, "mask6").spec.closures == spec.closures  # booleans: the same mask
+
+
+# ----------------------------------------------------------------------------- dgm / igm (CLI)
+def _json(capsys, argv):
+    assert main(argv) == 0, capsys.readouterr().err
+    return json.loads(capsys.readouterr().out)
+
+
+@pytest.mark.parametrize("which", ["planar", "point", "6d"])
+def test_dgm_and_igm_against_the_own_kinematics(tmp_path, capsys, which):
+    urdf, loops = _files(tmp_path, which)
+    theta = np.array([0.25, -0.3])
+    out = _json(capsys, ["--robot", urdf, "--loops", loops, "dgm", *map(str, theta), "--json"])
+    xz, _ = own_dgm(theta)
+    np.testing.assert_allclose(list(out["coordinates"].values()), xz, atol=1e-12)
+    assert out["closure_residual"] < 1e-12 and not out["flags"]["flagged"]
+    target = xz + np.array([-0.02, 0.03])
+    out = _json(capsys, ["--robot", urdf, "--loops", loops, "igm", *map(str, target), "--json"])
+    np.testing.assert_allclose([out["actuated"]["mot1"], out["actuated"]["mot2"]],
+                               own_igm(target), atol=1e-11)  # fmt: skip
+
+
+# ----------------------------------------------------------------------------- statics
+@pytest.mark.parametrize("which", ["planar", "point", "6d"])
+def test_statics_against_virtual_work(tmp_path, capsys, which):
+    """Gravity along y (out of the plane: held by the joints, no work); an in-plane wrench."""
+    urdf, loops = _files(tmp_path, which, "gravity: [0.0, -9.81, 0.0]\n")
+    theta = np.array([0.2, -0.1])
+    xz, _ = own_dgm(theta)
+    w = np.array([3.0, 0.0, -2.0, 0.0, 0.4, 0.0])  # force in x-z, moment about y
+    out = _json(capsys, ["--robot", urdf, "--loops", loops, "statics", *map(str, xz),
+                         "--wrench", *map(str, w), "--json"])  # fmt: skip
+    h = 1e-6
+    ref = np.empty(2)
+    for i, e in enumerate(np.eye(2)):
+        (pp, fp), (pm, fm) = own_dgm(theta + h * e), own_dgm(theta - h * e)
+        # a rotation about +y by dφ turns the plane's u axis towards w: dφ is the angle about y
+        ref[i] = -(w[0] * (pp[0] - pm[0]) + w[2] * (pp[1] - pm[1]) + w[4] * (fp - fm)) / (2 * h)
+    np.testing.assert_allclose([out["tau"]["mot1"], out["tau"]["mot2"]], ref, atol=1e-7)
+
+
+# ----------------------------------------------------------------------------- dynamics
+def _motion():
+    t = np.linspace(0.0, 1.0, 401)
+    s = 0.5 - 0.5 * np.cos(math.pi * t)
+    sd = 0.5 * math.pi * np.sin(math.pi * t)
+    sdd = 0.5 * math.pi**2 * np.cos(math.pi * t)
+    dx = np.array([-0.05, 0.04])
+    return t, np.array([0.4, 0.0]) + s[:, None] * dx, sd[:, None] * dx, sdd[:, None] * dx
+
+
+def _dynamics(tmp_path, which):
+    mech = registry.load(*_files(tmp_path, which))
+    assert isinstance(mech, ChainMechanism)
+    t, x, xd, xdd = _motion()
+    return mech, mech.inverse_dynamics(t, x, xd, xdd, friction=False)
+
+
+@pytest.mark.parametrize("which", ["planar", "point"])
+def test_dynamics_of_a_motion_balances_the_power(tmp_path, which):
+    """Σ τ q̇_a = dE/dt along a motion of the end point, gravity in the plane (-z), the energy
+    from Pinocchio's CRBA and potential energy."""
+    mech, res = _dynamics(tmp_path, which)
+    t, _, xd, xdd = _motion()
+    chain = mech.chain
+    data = chain.create_data()
+    m = chain.model
+    d = m.createData()
+    energy = np.empty(t.size)
+    for k in range(t.size):
+        q = res.detail.configuration[k]
+        assert np.max(np.abs(chain.closure_residual(data, q))) < 1e-12
+        v, _ = chain.task_motion(data, q, xd[k], xdd[k])
+        energy[k] = 0.5 * v @ pin.crba(m, d, q) @ v + pin.computePotentialEnergy(m, d, q)
+    power = np.sum(res.Q * res.qd, axis=1)
+    de = np.gradient(energy, t)
+    err = np.max(np.abs(power[2:-2] - de[2:-2]))
+    assert err < 1e-4 * float(np.max(np.abs(power)))
+    assert float(np.max(np.abs(power))) > 0.05  # not trivially zero
+
+
+def test_the_full_weld_gives_the_same_torques_and_in_plane_forces(tmp_path):
+    """The ``6d`` weld (redundant rows, minimum-norm forces, base axes) and the ``planar``
+    closure hold the same motion with the same torques; the planar closure's forces are the
+    weld's in-plane components in the axes of ``knee_a`` (which turns with the knee), its
+    moment the weld's moment about base y; the weld's out-of-plane rows carry nothing."""
+    mech_p, res_p = _dynamics(tmp_path, "planar")
+    mech_w, res_w = _dynamics(tmp_path, "6d")
+    np.testing.assert_allclose(res_p.Q, res_w.Q, atol=1e-9 * float(np.max(np.abs(res_w.Q))))
+    lam_p, lam_w = res_p.closure_force, res_w.closure_force
+    assert lam_p.shape[1] == 3 and lam_w.shape[1] == 6
+    chain = mech_p.chain
+    m = chain.model
+    d = m.createData()
+    fid = m.getFrameId("knee_a")
+    scale = float(np.max(np.abs(lam_w)))
+    for k in range(0, res_p.t.size, 20):
+        pin.framesForwardKinematics(m, d, res_p.detail.configuration[k])
+        rot = d.oMf[fid].rotation
+        assert abs(rot[:, 2] @ [0.0, 1.0, 0.0] - 1.0) < 1e-12  # z: the plane's normal
+        local = rot.T @ lam_w[k, :3]
+        np.testing.assert_allclose(lam_p[k, :2], local[:2], atol=1e-9 * scale)
+        assert abs(lam_p[k, 2] - lam_w[k, 4]) < 1e-9 * scale
+        np.testing.assert_allclose(lam_w[k, [1, 3, 5]], 0.0, atol=1e-9 * scale)
+    assert float(np.max(np.abs(lam_p[:, :2]))) > 1.0  # the weight of the links
+
+
+def test_csv_names_the_kept_rows_only(tmp_path):
+    from rrs_pin.analysis.motion import motion_csv
+
+    mech, res = _dynamics(tmp_path, "planar")
+    header = motion_csv(mech, res).splitlines()[0].split(",")
+    assert [c for c in header if c.startswith(("f_", "m_"))] == [
+        "f_knee_a_x", "f_knee_a_y", "m_knee_a_z"]  # fmt: skip
