@@ -295,3 +295,92 @@ def test_csv_names_the_kept_rows_only(tmp_path):
     header = motion_csv(mech, res).splitlines()[0].split(",")
     assert [c for c in header if c.startswith(("f_", "m_"))] == [
         "f_knee_a_x", "f_knee_a_y", "m_knee_a_z"]  # fmt: skip
+
+
+# ----------------------------------------------------------------------------- derivatives
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[1] / "models" / "urdf"
+
+
+def _spatial_masked():
+    """The paper's 3-RRS tree with masked closures that leave components free, at open
+    configurations: every term of the masked Jacobian and drift is exercised (the free
+    components do not vanish, the rotation errors are large)."""
+    from rrs_pin.core.data import create_data
+    from rrs_pin.core.loops import LoopSpec
+
+    tree = pin.buildModelFromUrdf(str(ROOT / "rrs_paper.urdf"))
+    spec = LoopSpec(
+        closures=(
+            Closure("rod1_tip", "platform_A1", "6d", ("x", "ry", "rz")),
+            Closure("rod2_tip", "platform_A2", "3d", ("y", "z")),
+            Closure("rod3_tip", "platform_A3", "6d", ("rx", "z")),
+        ),
+        actuated=("B1", "B2", "B3"),
+    )
+    cm = raw_model(tree, spec)
+    return cm, create_data(cm)
+
+
+def test_masked_jacobian_and_drift_are_the_derivatives_of_the_residual():
+    from rrs_pin.core.closure import closure_residual, constraint_jacobian
+    from rrs_pin.core.kinematics import drift
+
+    cm, data = _spatial_masked()
+    pm = cm.pinocchio
+    rng = np.random.default_rng(11)
+    q0 = pin.neutral(pm)
+    q0[pm.joints[pm.getJointId("platform_joint")].idx_q + 2] = 0.9
+    h = 1e-6
+    for _ in range(4):
+        q = pin.integrate(pm, q0, rng.normal(scale=0.6, size=pm.nv))
+        v = rng.normal(size=pm.nv)
+        r = closure_residual(cm, data, q)
+        assert np.min(np.abs(r)) > 1e-3  # open: the free components do not vanish
+
+        def along(t, q=q, v=v):
+            return pin.integrate(pm, q, t * v)
+
+        jac = constraint_jacobian(cm, data, q)
+        fd = (closure_residual(cm, data, along(h)) - closure_residual(cm, data, along(-h))) / (2 * h)
+        np.testing.assert_allclose(jac @ v, fd, atol=1e-8)
+        # J̇ v: the rate of J(q(t)) v along q(t) = q ⊕ t v (a = 0)
+        fd2 = (constraint_jacobian(cm, data, along(h)) @ v
+               - constraint_jacobian(cm, data, along(-h)) @ v) / (2 * h)  # fmt: skip
+        jd, _ = drift(cm, data, q, v, task=False)
+        np.testing.assert_allclose(jd, fd2, atol=1e-7)
+
+
+def test_closure_forces_map_through_the_masked_jacobian():
+    """The external forces of λ have the generalized force Jᵀλ (RNEA with and without them),
+    also at open configurations (the force of a masked closure acts at p_b)."""
+    from rrs_pin.core.closure import constraint_jacobian
+    from rrs_pin.core.dynamics import closure_forces_as_external
+
+    cm, data = _spatial_masked()
+    pm = cm.pinocchio
+    rng = np.random.default_rng(5)
+    z = np.zeros(pm.nv)
+    for _ in range(3):
+        q = pin.integrate(pm, pin.neutral(pm), rng.normal(scale=0.6, size=pm.nv))
+        lam = rng.normal(size=cm.n_rows)
+        jac = constraint_jacobian(cm, data, q)
+        fext = closure_forces_as_external(cm, data, lam)
+        d = pm.createData()
+        gen = pin.rnea(pm, d, q, z, z) - pin.rnea(pm, d, q, z, z, fext)
+        np.testing.assert_allclose(gen, jac.T @ lam, atol=1e-12)
+
+
+def test_masked_drift_at_a_closed_planar_state_is_the_rate_of_j_v(tmp_path):
+    chain = _chain(tmp_path, "planar")
+    cm = chain.chain_model
+    data = chain.create_data()
+    q = chain.dgm(data, [0.1, 0.2]).q
+    pm = cm.pinocchio
+    v = chain.null_space_basis(data, q) @ np.array([0.7, -1.1])
+    h = 1e-6
+    fd = (chain.constraint_jacobian(data, pin.integrate(pm, q, h * v)) @ v
+          - chain.constraint_jacobian(data, pin.integrate(pm, q, -h * v)) @ v) / (2 * h)  # fmt: skip
+    pin.forwardKinematics(pm, data.data, q, v, np.zeros(pm.nv))
+    pin.updateFramePlacements(pm, data.data)
+    (c,) = cm.spec.closures
+    np.testing.assert_allclose(masked_drift(cm, data, c, *cm.closure_frames[0]), fd, atol=1e-7)
