@@ -384,3 +384,64 @@ def test_masked_drift_at_a_closed_planar_state_is_the_rate_of_j_v(tmp_path):
     pin.updateFramePlacements(pm, data.data)
     (c,) = cm.spec.closures
     np.testing.assert_allclose(masked_drift(cm, data, c, *cm.closure_frames[0]), fd, atol=1e-7)
+
+
+# ----------------------------------------------------------------------------- forward dynamics
+def test_forward_dynamics_on_the_kept_rows(tmp_path):
+    """A masked chain runs the dense KKT on its kept rows (Pinocchio has no masked
+    constraint); its accelerations equal the reduced engine's and those of Pinocchio's
+    constraintDynamics on the full weld (whose extra rows are redundant in the plane)."""
+    from rrs_pin.core.forward import ReducedEngine
+
+    planar = _chain(tmp_path, "planar")
+    weld = _chain(tmp_path, "6d")
+    con = ConstrainedEngine(planar)
+    assert con.solver == "kkt"
+    full = ConstrainedEngine(weld)
+    assert full.solver == "constraintDynamics"
+    data = planar.create_data()
+    nq = planar.model.nq
+    rng = np.random.default_rng(2)
+    for theta in ([0.0, 0.0], [0.3, -0.2], [-0.25, 0.35]):
+        q = planar.dgm(data, theta).q
+        qd_a = rng.normal(size=2)
+        tau = rng.normal(scale=2.0, size=2)
+        red = ReducedEngine(planar, q)
+        _, v, a, _ = red.accelerations(q[planar.actuated_q], qd_a, tau)
+        y = con.initial_state(q, qd_a)
+        np.testing.assert_allclose(y[nq:], v, atol=1e-12)
+        a_con = con.rhs(0.0, y, tau)[nq:]
+        np.testing.assert_allclose(a_con, a, atol=1e-9 * max(1.0, float(np.abs(a).max())))
+        a_full = full.rhs(0.0, full.initial_state(q, qd_a), tau)[nq:]
+        np.testing.assert_allclose(a_full, a_con, atol=1e-7 * max(1.0, float(np.abs(a).max())))
+        jac = planar.constraint_jacobian(data, q)
+        assert np.max(np.abs(jac @ a_con + masked_drift_of(planar, data, q, v))) < 1e-9
+
+
+def masked_drift_of(chain, data, q, v):
+    from rrs_pin.core.kinematics import drift
+
+    return drift(chain.chain_model, data, q, v, task=False)[0]
+
+
+def test_a_free_fall_keeps_its_energy(tmp_path):
+    """Motors off, gravity in the plane: the linkage swings, closed, with constant energy."""
+    from rrs_pin.core.forward import simulate_chain
+
+    chain = _chain(tmp_path, "planar")
+    eng = ConstrainedEngine(chain)
+    y0 = eng.initial_state(chain.home(), [0.0, 0.0])
+    t = np.linspace(0.0, 0.5, 26)
+    run = simulate_chain(eng, lambda t, qa, qda: np.zeros(2), t, y0)
+    assert run.success
+    assert float(np.max(run.closure_residual)) < 1e-12
+    m = chain.model
+    d = m.createData()
+    data = chain.create_data()
+    energy = []
+    for q, qd in zip(run.configuration, run.qd, strict=True):
+        v = chain.null_space_basis(data, q) @ qd
+        energy.append(0.5 * v @ pin.crba(m, d, q) @ v + pin.computePotentialEnergy(m, d, q))
+    swing = float(np.max(np.abs(run.q - run.q[0])))
+    assert swing > 0.1  # it moved
+    assert float(np.ptp(energy)) < 1e-7 * max(1.0, abs(energy[0]))
