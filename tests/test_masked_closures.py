@@ -445,3 +445,118 @@ def test_a_free_fall_keeps_its_energy(tmp_path):
     swing = float(np.max(np.abs(run.q - run.q[0])))
     assert swing > 0.1  # it moved
     assert float(np.ptp(energy)) < 1e-7 * max(1.0, abs(energy[0]))
+
+
+# ----------------------------------------------------------------------------- validation
+BASE = "closed_loop: [[tip1, tip2]]\nname_mot: [mot1, mot2]\n"
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("type: [3d]\nmask: [[x, w]]\n", r"closure tip1/tip2: 'w' is not one of x, y, z, rx"),
+        ("type: [3d]\nmask: [[x, rz]]\n", r"closure tip1/tip2: rz asks for a rotation, but a "
+         r"'3d' closure constrains translations only"),  # fmt: skip
+        ("type: [3d]\nmask: [[true, true, false, false, false, true]]\n", "rz asks for a rot"),
+        ("type: [planar]\nmask: [[x, y]]\n", "type 'planar' already sets the mask"),
+        ("type: [6d]\nmask: [[true, false, true]]\n", "3 booleans; a '6d' closure takes 6"),
+        ("type: [3d]\nmask: [[]]\n", "the mask keeps no component"),
+        ("type: [3d]\nmask: [[x, x]]\n", "a component is listed twice"),
+        ("type: [3d]\nmask: [null, [x]]\n", "2 masks for 1 loops"),
+        ("type: [3d]\nmask: [[x, 1]]\n", "a list of names"),
+        ("type: [3d]\nmask: x\n", "one mask"),
+        ("type: [plane]\n", "'plane' is not '3d', '6d' or 'planar'"),
+    ],
+)
+def test_invalid_masks_are_refused_with_one_message(text, match):
+    with pytest.raises(InvalidLoopFile, match=match) as err:
+        load_loops(BASE + text)
+    assert err.value.key in ("mask", "type")
+    assert "\n" not in str(err.value)
+
+
+def test_a_bad_mask_on_the_command_line(tmp_path, capsys):
+    urdf, _ = _files(tmp_path, "point")
+    loops = tmp_path / "bad.yaml"
+    loops.write_text(BASE + "type: [3d]\nmask: [[x, ry]]\n")
+    assert main(["--robot", urdf, "--loops", str(loops), "dgm", "0", "0"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1
+    assert "mask" in err and "tip1/tip2" in err and "ry asks for a rotation" in err
+
+
+def test_a_full_mask_is_no_mask_and_booleans_read_as_names():
+    spec = load_loops(BASE + "type: [3d]\nmask: [[z, x, y]]\n")
+    assert spec.closures[0].mask is None  # every component: the unmasked closure, base axes
+    spec = load_loops(BASE + "type: [3d]\nmask: [[true, false, true]]\n")
+    assert spec.closures[0].mask == ("x", "z")
+    spec = load_loops(BASE + "type: [6d]\nmask: [[rz, y, x]]\n")
+    assert spec.closures[0].type_name == "planar"  # the order of the names does not matter
+
+
+@pytest.mark.parametrize("which", ["planar", "point", "mask6"])
+def test_the_loop_file_writer_round_trips(tmp_path, which):
+    spec = _chain(tmp_path, which).spec
+    text = dump_loops(spec)
+    assert ("type: ['planar']" in text) == (which != "point")
+    assert ("mask:" in text) == (which == "point")
+    assert load_loops(text).closures == spec.closures
+
+
+def test_the_mjcf_export_refuses_a_masked_closure(tmp_path, capsys):
+    from rrs_pin.analysis.chain_mjcf import chain_mjcf_string
+
+    with pytest.raises(ExportRefused, match="closure knee_a/knee_b is masked"):
+        chain_mjcf_string(_chain(tmp_path, "planar"))
+    urdf, loops = _files(tmp_path, "point")
+    out = tmp_path / "x.xml"
+    assert main(["--robot", urdf, "--loops", loops, "mjcf", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1 and "tip1/tip2" in err
+    assert not out.exists()
+
+
+# ----------------------------------------------------------------------------- CAD closures
+def test_onshape_closing_frames_take_the_type_of_a_file_without_closed_loop(tmp_path):
+    """onshape-to-robot's ``closing_<name>_1/_2`` frames with ``type: [planar]``."""
+    text = fivebar_xz().replace("knee_a", "closing_k_1").replace("knee_b", "closing_k_2")
+    urdf = tmp_path / "onshape.urdf"
+    urdf.write_text(text)
+    chain = ClosedChainModel.from_urdf(str(urdf), "type: [planar]\n" + TASK)
+    (c,) = chain.spec.closures
+    assert (c.frame_a, c.frame_b, c.type_name) == ("closing_k_1", "closing_k_2", "planar")
+    data = chain.create_data()
+    theta = np.array([-0.2, 0.15])
+    np.testing.assert_allclose(chain.pose(data, chain.dgm(data, theta).q), own_dgm(theta)[0],
+                               atol=1e-12)  # fmt: skip
+    with pytest.raises(InvalidLoopFile, match="2 types .* for the 1 closures"):
+        ClosedChainModel.from_urdf(str(urdf), "type: [planar, 3d]\n" + TASK)
+    plain = tmp_path / "plain.urdf"
+    plain.write_text(fivebar_xz())
+    with pytest.raises(InvalidLoopFile, match="without closed_loop"):
+        ClosedChainModel.from_urdf(str(plain), "type: [planar]\n" + TASK)
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered")  # unlimited joints' ranges
+def test_an_mjcf_point_closure_masked_by_the_loop_file(tmp_path):
+    """The MJCF of the point-closed five-bar (its <connect> is a 3d closure) with a loop file
+    that masks it: the out-of-plane row is gone, the kinematics is the same."""
+    pytest.importorskip("mujoco")
+    from rrs_pin.analysis.chain_mjcf import write_chain_mjcf
+
+    xml = tmp_path / "fivebar.xml"
+    write_chain_mjcf(xml, _chain(tmp_path, "point3d"))
+    task = TASK.replace("effector\n", "effector_site\n")
+    plain = ClosedChainModel.from_mjcf(str(xml), task)
+    masked = ClosedChainModel.from_mjcf(str(xml), "mask: [[x, y]]\n" + task)
+    assert plain.chain_model.n_rows == 3 and masked.chain_model.n_rows == 2
+    (c,) = masked.spec.closures
+    assert (c.frame_a, c.mask) == ("tip1_site", ("x", "y"))
+    again = ClosedChainModel.from_mjcf(
+        str(xml), "closed_loop: [[tip1_site, tip2_site]]\ntype: [3d]\nmask: [[x, y]]\n" + task
+    )
+    assert again.spec.closures == masked.spec.closures  # the file's mask, not repeated
+    theta = np.array([0.2, 0.1])
+    data = masked.create_data()
+    np.testing.assert_allclose(masked.pose(data, masked.dgm(data, theta).q), own_dgm(theta)[0],
+                               atol=1e-12)  # fmt: skip

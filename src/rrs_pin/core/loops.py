@@ -473,7 +473,7 @@ def _closure(a: str, b: str, type_name: str, mask: Any) -> Closure:
     kind: ClosureKind = "3d" if t == "3d" else "6d"
     if mask is None:
         return Closure(a, b, kind)
-    if all(isinstance(m, bool) for m in mask):
+    if mask and all(isinstance(m, bool) for m in mask):
         if len(mask) not in (3, 6) or (kind == "6d" and len(mask) != 6):
             n = "3 or 6" if kind == "3d" else "6"
             raise InvalidLoopFile(
