@@ -268,7 +268,7 @@ def test_the_full_weld_gives_the_same_torques_and_in_plane_forces(tmp_path):
     weld's in-plane components in the axes of ``knee_a`` (which turns with the knee), its
     moment the weld's moment about base y; the weld's out-of-plane rows carry nothing."""
     mech_p, res_p = _dynamics(tmp_path, "planar")
-    mech_w, res_w = _dynamics(tmp_path, "6d")
+    _, res_w = _dynamics(tmp_path, "6d")
     np.testing.assert_allclose(res_p.Q, res_w.Q, atol=1e-9 * float(np.max(np.abs(res_w.Q))))
     lam_p, lam_w = res_p.closure_force, res_w.closure_force
     assert lam_p.shape[1] == 3 and lam_w.shape[1] == 6
@@ -341,7 +341,8 @@ def test_masked_jacobian_and_drift_are_the_derivatives_of_the_residual():
             return pin.integrate(pm, q, t * v)
 
         jac = constraint_jacobian(cm, data, q)
-        fd = (closure_residual(cm, data, along(h)) - closure_residual(cm, data, along(-h))) / (2 * h)
+        r_p, r_m = closure_residual(cm, data, along(h)), closure_residual(cm, data, along(-h))
+        fd = (r_p - r_m) / (2 * h)
         np.testing.assert_allclose(jac @ v, fd, atol=1e-8)
         # J̇ v: the rate of J(q(t)) v along q(t) = q ⊕ t v (a = 0)
         fd2 = (constraint_jacobian(cm, data, along(h)) @ v
@@ -378,8 +379,9 @@ def test_masked_drift_at_a_closed_planar_state_is_the_rate_of_j_v(tmp_path):
     pm = cm.pinocchio
     v = chain.null_space_basis(data, q) @ np.array([0.7, -1.1])
     h = 1e-6
-    fd = (chain.constraint_jacobian(data, pin.integrate(pm, q, h * v)) @ v
-          - chain.constraint_jacobian(data, pin.integrate(pm, q, -h * v)) @ v) / (2 * h)  # fmt: skip
+    j_p = chain.constraint_jacobian(data, pin.integrate(pm, q, h * v))
+    j_m = chain.constraint_jacobian(data, pin.integrate(pm, q, -h * v))
+    fd = (j_p - j_m) @ v / (2 * h)
     pin.forwardKinematics(pm, data.data, q, v, np.zeros(pm.nv))
     pin.updateFramePlacements(pm, data.data)
     (c,) = cm.spec.closures
@@ -455,8 +457,11 @@ BASE = "closed_loop: [[tip1, tip2]]\nname_mot: [mot1, mot2]\n"
     ("text", "match"),
     [
         ("type: [3d]\nmask: [[x, w]]\n", r"closure tip1/tip2: 'w' is not one of x, y, z, rx"),
-        ("type: [3d]\nmask: [[x, rz]]\n", r"closure tip1/tip2: rz asks for a rotation, but a "
-         r"'3d' closure constrains translations only"),  # fmt: skip
+        (
+            "type: [3d]\nmask: [[x, rz]]\n",
+            r"closure tip1/tip2: rz asks for a rotation, but a '3d' closure constrains "
+            r"translations only",
+        ),
         ("type: [3d]\nmask: [[true, true, false, false, false, true]]\n", "rz asks for a rot"),
         ("type: [planar]\nmask: [[x, y]]\n", "type 'planar' already sets the mask"),
         ("type: [6d]\nmask: [[true, false, true]]\n", "3 booleans; a '6d' closure takes 6"),
@@ -529,7 +534,7 @@ def test_onshape_closing_frames_take_the_type_of_a_file_without_closed_loop(tmp_
     theta = np.array([-0.2, 0.15])
     np.testing.assert_allclose(chain.pose(data, chain.dgm(data, theta).q), own_dgm(theta)[0],
                                atol=1e-12)  # fmt: skip
-    with pytest.raises(InvalidLoopFile, match="2 types .* for the 1 closures"):
+    with pytest.raises(InvalidLoopFile, match=r"2 types .* for the 1 closures"):
         ClosedChainModel.from_urdf(str(urdf), "type: [planar, 3d]\n" + TASK)
     plain = tmp_path / "plain.urdf"
     plain.write_text(fivebar_xz())
