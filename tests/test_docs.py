@@ -145,6 +145,7 @@ def test_loop_file_documented_defaults():
     assert spec.joint_overrides == () and rows["joint_type"][2] == "`[]`"
     assert spec.home == () and rows["home"][2].startswith("`{}`")
     assert spec.cones == () and rows["cones"][2].startswith("`[]`")
+    assert spec.closing_types == () and rows["mask"][2].startswith("`[]`: no mask")
     assert spec.friction is None and rows["friction"][2].startswith("none: a frictionless robot")
     declared = load_loops("name_mot: [B1]\nfriction: {joints: {B1: {c: 0.1}}}\n").friction
     assert f"`eps` inside: `{declared.eps}`" in rows["friction"][2]
@@ -182,7 +183,7 @@ def _write_examples(folder: Path) -> dict[str, Path]:
 
 
 def test_loop_file_examples_load_and_close(tmp_path):
-    assert len(EXAMPLES) == 5
+    assert len(EXAMPLES) == 6
     files = _write_examples(tmp_path)
     # the 3-RRS example is the shipped loop file, as the page says
     assert load_loops(files["rrs_paper"]) == load_loops(MODELS / "rrs_paper.yaml")
@@ -198,14 +199,17 @@ def test_loop_file_examples_load_and_close(tmp_path):
         "closing_knee_1",
         "closing_knee_2",
     }
+    masked = ClosedChainModel.from_urdf(MODELS / "fourbar.urdf", loops=files["masked"])
+    assert masked.chain_model.n_rows == 2 and urdf.chain_model.n_rows == 3
     rockers = []
-    for chain in (urdf, mjcf, onshape):
+    for chain in (urdf, mjcf, onshape, masked):
         d = chain.create_data()
         sol = chain.dgm(d, [0.5])
         assert sol.residual < 1e-10
         rockers.append(chain.pose(d, sol.q))
     assert np.allclose(rockers[0], rockers[1], atol=1e-9)
     assert np.allclose(rockers[0], rockers[2], atol=1e-9)
+    assert np.allclose(rockers[0], rockers[3], atol=1e-9)
 
 
 def test_loop_file_mjcf_example_is_what_the_command_writes(tmp_path):
