@@ -64,7 +64,8 @@ class ClosedChainModel:
         end_effector_frame: frame id of ``spec.end_effector`` (``-1`` if the task uses joint
             coordinates only and the frame does not exist).
         closure_frames: ``(frame_a, frame_b)`` ids per closure.
-        n_rows: number of closure rows (3 per ``"3d"``, 6 per ``"6d"``).
+        n_rows: number of closure rows (3 per ``"3d"``, 6 per ``"6d"``, the kept components of
+            a masked closure).
         source: where the model came from (path or ``"<string>"``).
         urdf_text: the URDF text (``None`` for an MJCF model).
     """
@@ -234,7 +235,8 @@ class ClosedChainModel:
 
     # ------------------------------------------------------------------ closure
     def closure_residual(self, data: ClosedChainData, q: ArrayLike) -> FloatArray:
-        """Stacked closure residuals in the base frame, (n_rows,) [m, rad]."""
+        """Stacked closure residuals in the base frame (a masked closure: its kept components,
+        ``frame_a`` axes), (n_rows,) [m, rad]."""
         return closure.closure_residual(self.chain_model, data, q)
 
     def constraint_jacobian(

@@ -183,7 +183,8 @@ def jacobian(model: ChainModel, data: ClosedChainData) -> FloatArray:
 
 
 def closure_residual(model: ChainModel, data: ClosedChainData, q: ArrayLike) -> FloatArray:
-    """Stacked closure residuals in the base frame, (n_rows,) [m, rad]."""
+    """Stacked closure residuals in the base frame (a masked closure: its kept components,
+    ``frame_a`` axes), (n_rows,) [m, rad]."""
     update(model, data, np.asarray(q, dtype=float))
     return residual(model, data)
 

@@ -36,11 +36,13 @@ def load_mjcf(
     """The :class:`ChainModel` of an MJCF file (see the module).
 
     A loop file, when given, adds to the MJCF: its closures come after the ``<equality>``
-    ones (a closure the MJCF already has is not repeated), its ``name_mot`` replaces the
-    joints that carry an ``<actuator>`` (the default), its ``home`` values override the
-    MJCF's pose, and it gives the task (``end_effector``, ``main_coordinates``) and the rest.
-    The joints' ``armature`` is kept (Pinocchio's RNEA adds it); damping, springs and dry
-    friction are not modelled and are listed in ``ChainModel.dropped``.
+    ones (a closure the MJCF already has is not repeated; its type and mask are the loop
+    file's; a file without ``closed_loop`` may give one ``type`` or ``mask`` per equality),
+    its ``name_mot`` replaces the joints that carry an ``<actuator>`` (the default), its
+    ``home`` values override the MJCF's pose, and it gives the task (``end_effector``,
+    ``main_coordinates``) and the rest. The joints' ``armature`` is kept (Pinocchio's RNEA
+    adds it); damping, springs and dry friction are not modelled and are listed in
+    ``ChainModel.dropped``.
 
     Raises:
         ImportError: MuJoCo is not installed (``pip install 'rrs-pin[mujoco]'``).
