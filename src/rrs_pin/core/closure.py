@@ -100,6 +100,13 @@ def _skew(w: FloatArray) -> FloatArray:
     return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
 
 
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """``a × b`` of two 3-vectors (``np.cross`` costs ten times more on the hot path)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def _masked_jacobian(
     model: ChainModel, data: ClosedChainData, c: Closure, fa: int, fb: int
 ) -> FloatArray:
@@ -150,7 +157,7 @@ def masked_drift(
     # d²/dt² R_aᵀ e = R_aᵀ (ë − ω̇_a × e − 2 ω_a × ė + ω_a × (ω_a × e))
     e_dd = aa.linear - ab.linear
     full[:3] = rt @ (
-        e_dd - np.cross(aa.angular, e) - 2.0 * np.cross(w_a, e_d) + np.cross(w_a, np.cross(w_a, e))
+        e_dd - _cross(aa.angular, e) - 2.0 * _cross(w_a, e_d) + _cross(w_a, _cross(w_a, e))
     )
     if c.kind == "6d":
         rel = mb.rotation.T @ ma.rotation
@@ -158,7 +165,7 @@ def masked_drift(
         jl = pin.Jlog3(rel)
         dw = va.angular - vb.angular
         w_loc = rt @ dw  # Ṙ = R [w_loc]×
-        w_loc_d = rt @ (aa.angular - ab.angular - np.cross(w_a, dw))
+        w_loc_d = rt @ (aa.angular - ab.angular - _cross(w_a, dw))
         full[3:] = jl @ w_loc_d + _jlog3_rate(theta, jl @ w_loc) @ w_loc
     return full[list(c.kept)]
 
