@@ -16,7 +16,13 @@ import pinocchio as pin
 
 from rrs_pin.core.build import build_model
 from rrs_pin.core.exceptions import InvalidLoopFile, InvalidRobot
-from rrs_pin.core.loops import Closure, LoopSpec, parse_loops, read_loops_document
+from rrs_pin.core.loops import (
+    Closure,
+    LoopSpec,
+    parse_loops,
+    read_loops_document,
+    with_closures,
+)
 from rrs_pin.core.model import ChainModel
 from rrs_pin.core.validate import check_model, compile_mjcf
 
@@ -30,11 +36,13 @@ def load_mjcf(
     """The :class:`ChainModel` of an MJCF file (see the module).
 
     A loop file, when given, adds to the MJCF: its closures come after the ``<equality>``
-    ones (a closure the MJCF already has is not repeated), its ``name_mot`` replaces the
-    joints that carry an ``<actuator>`` (the default), its ``home`` values override the
-    MJCF's pose, and it gives the task (``end_effector``, ``main_coordinates``) and the rest.
-    The joints' ``armature`` is kept (Pinocchio's RNEA adds it); damping, springs and dry
-    friction are not modelled and are listed in ``ChainModel.dropped``.
+    ones (a closure the MJCF already has is not repeated; its type and mask are the loop
+    file's; a file without ``closed_loop`` may give one ``type`` or ``mask`` per equality),
+    its ``name_mot`` replaces the joints that carry an ``<actuator>`` (the default), its
+    ``home`` values override the MJCF's pose, and it gives the task (``end_effector``,
+    ``main_coordinates``) and the rest. The joints' ``armature`` is kept (Pinocchio's RNEA
+    adds it); damping, springs and dry friction are not modelled and are listed in
+    ``ChainModel.dropped``.
 
     Raises:
         ImportError: MuJoCo is not installed (``pip install 'rrs-pin[mujoco]'``).
@@ -84,6 +92,18 @@ def _merged(
                 )
             doc = {**doc, "name_mot": list(actuated)}
         spec = parse_loops(doc)
+    if spec.closing_types:  # a type or mask for each <equality> of the MJCF
+        spec = with_closures(spec, closures, "the MJCF's <equality> elements")
+        closures, spec = spec.closures, dataclasses.replace(spec, closures=())
+    # a loop-file closure the MJCF has is not repeated; its type and mask are the file's
+    own = {(c.frame_b, c.frame_a): c for c in spec.closures}
+    own |= {(c.frame_a, c.frame_b): c for c in spec.closures}
+
+    def kept(c: Closure) -> Closure:
+        o = own.get((c.frame_a, c.frame_b))
+        return c if o is None or (o.kind, o.mask) == (c.kind, c.mask) else o
+
+    closures = tuple(kept(c) for c in closures)
     seen = {(c.frame_a, c.frame_b) for c in closures}
     seen |= {(b, a) for a, b in seen}
     extra = tuple(c for c in spec.closures if (c.frame_a, c.frame_b) not in seen)
