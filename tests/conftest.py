@@ -49,6 +49,23 @@ def ident_experiment(tmp_path_factory):
             "csv": path}  # fmt: skip
 
 
+@pytest.fixture(scope="session")
+def c_exports(tmp_path_factory):
+    """``c_exports(name)``: family ``name``'s C export, compiled once per session and loaded
+    (``tests.test_export_c.Exported``), shared by tests/test_export_c.py and the README's
+    figures."""
+    from .test_export_c import export_and_load
+
+    cache: dict = {}
+
+    def get(name: str):
+        if name not in cache:
+            cache[name] = export_and_load(name, tmp_path_factory.mktemp(f"export_{name}"))
+        return cache[name]
+
+    return get
+
+
 def random_reachable_poses(design: Design, n: int, seed: int = 0, ideal: bool = False):
     """n random poses (alpha, beta, Z) valid for the IGM (real joints by default)."""
     rng = np.random.default_rng(seed)

@@ -7,6 +7,7 @@ on random reachable poses (efforts: 1e-12 relative to their largest value).
 
 from __future__ import annotations
 
+import functools
 import re
 import subprocess
 from pathlib import Path
@@ -30,12 +31,15 @@ class Exported(NamedTuple):
     lib: CExport
 
 
-@pytest.fixture(scope="session", params=FAMILIES)
-def exported(request: Any, tmp_path_factory: pytest.TempPathFactory) -> Exported:
-    name = request.param
-    folder = tmp_path_factory.mktemp(f"export_{name}")
+def export_and_load(name: str, folder: Path) -> Exported:
+    """Export family ``name`` into ``folder`` and compile it (``c_exports`` in conftest.py)."""
     export_c(name, None, folder)
     return Exported(name, C_NAMES[name], folder, load(folder, C_NAMES[name]))
+
+
+@pytest.fixture(scope="session", params=FAMILIES)
+def exported(request: Any, c_exports: Any) -> Exported:
+    return c_exports(request.param)
 
 
 # ----------------------------------------------------------------------------- references
@@ -204,14 +208,79 @@ def test_sources_need_only_math_h(exported: Exported) -> None:
 
 
 # ----------------------------------------------------------------------------- models
-def test_igm_matches_python(exported: Exported) -> None:
+# The largest differences C - Python on the poses of the tests below, computed once per export
+# (the README quotes them: tests/test_readme_figures.py::test_c_export_figures).
+@functools.cache
+def igm_difference(exported: Exported) -> float:
+    """Largest |q_C - q_Python| [rad or m] over N_POSES random reachable poses."""
     worst = 0.0
     for x in random_poses(exported.name, N_POSES):
         ref = reference(exported.name, x)
         res = exported.lib.igm(x)
         assert res.code == 0
         worst = max(worst, float(np.max(np.abs(res.value - ref.q))))
-    assert worst <= 1e-12
+    return worst
+
+
+@functools.cache
+def dgm_difference(exported: Exported) -> float:
+    """Largest pose difference C - Python, both started from a perturbed pose."""
+    rng = np.random.default_rng(1)
+    worst = 0.0
+    for x in random_poses(exported.name, N_POSES, seed=1):
+        q = reference(exported.name, x).q
+        start = x + rng.normal(0.0, [0.02, 0.02, 0.005])
+        res = exported.lib.dgm(q, start)
+        assert res.code == 0
+        worst = max(worst, float(np.max(np.abs(res.value - python_dgm(exported.name, q, start)))))
+        np.testing.assert_allclose(res.value, x, atol=1e-10)
+    return worst
+
+
+@functools.cache
+def matrix_and_flag_differences(exported: Exported) -> dict[str, float]:
+    """Largest differences C - Python of A, B and of each flag."""
+    worst: dict[str, float] = {}
+
+    def note(key: str, diff: Any) -> None:
+        worst[key] = max(worst.get(key, 0.0), float(np.max(np.abs(diff))))
+
+    for x in random_poses(exported.name, N_POSES, seed=2):
+        ref = reference(exported.name, x)
+        code, a, b = exported.lib.matrices(x)
+        assert code == 0
+        note("A", a - ref.a)
+        note("B", b - ref.b)
+        fl = exported.lib.flags(x)
+        assert fl.code == 0
+        note("closure", fl.value[0:3] - ref.closure)
+        note("sphere", fl.value[3:6] - ref.sphere)
+        note("det_A", fl.value[9] - np.linalg.det(ref.a))
+        note("det_B", fl.value[10] - np.linalg.det(ref.b))
+        note("rcond_A", fl.value[11] - ref.rcond_a)
+        note("rcond_B", fl.value[12] - ref.rcond_b)
+        assert np.all(fl.value[6:9] >= 0.0)  # inside the limits
+    return worst
+
+
+@functools.cache
+def effort_difference(exported: Exported) -> tuple[float, float]:
+    """Largest |Q_C - Q_Python| and largest |Q_Python| [N·m or N] at random motion states."""
+    rng = np.random.default_rng(4)
+    worst, scale = 0.0, 0.0
+    for x in random_poses(exported.name, N_POSES // 2, seed=4):
+        xd = rng.normal(0.0, [0.5, 0.5, 0.05])
+        xdd = rng.normal(0.0, [2.0, 2.0, 0.2])
+        ref = python_efforts(exported.name, x, xd, xdd)
+        res = exported.lib.inverse_dynamics(x, xd, xdd)
+        assert res.code == 0
+        worst = max(worst, float(np.max(np.abs(res.value - ref))))
+        scale = max(scale, float(np.max(np.abs(ref))))
+    return worst, scale
+
+
+def test_igm_matches_python(exported: Exported) -> None:
+    assert igm_difference(exported) <= 1e-12
 
 
 def test_igm_refusals_leave_q_untouched(exported: Exported) -> None:
@@ -242,53 +311,16 @@ def test_igm_refusals_leave_q_untouched(exported: Exported) -> None:
 
 
 def test_dgm_matches_python(exported: Exported) -> None:
-    rng = np.random.default_rng(1)
-    worst = 0.0
-    for x in random_poses(exported.name, N_POSES, seed=1):
-        q = reference(exported.name, x).q
-        start = x + rng.normal(0.0, [0.02, 0.02, 0.005])
-        res = exported.lib.dgm(q, start)
-        assert res.code == 0
-        worst = max(worst, float(np.max(np.abs(res.value - python_dgm(exported.name, q, start)))))
-        np.testing.assert_allclose(res.value, x, atol=1e-10)
-    assert worst <= 1e-12
+    assert dgm_difference(exported) <= 1e-12
 
 
 def test_matrices_and_flags_match_python(exported: Exported) -> None:
-    worst: dict[str, float] = {}
-
-    def note(key: str, diff: Any) -> None:
-        worst[key] = max(worst.get(key, 0.0), float(np.max(np.abs(diff))))
-
-    for x in random_poses(exported.name, N_POSES, seed=2):
-        ref = reference(exported.name, x)
-        code, a, b = exported.lib.matrices(x)
-        assert code == 0
-        note("A", a - ref.a)
-        note("B", b - ref.b)
-        fl = exported.lib.flags(x)
-        assert fl.code == 0
-        note("closure", fl.value[0:3] - ref.closure)
-        note("sphere", fl.value[3:6] - ref.sphere)
-        note("det_A", fl.value[9] - np.linalg.det(ref.a))
-        note("det_B", fl.value[10] - np.linalg.det(ref.b))
-        note("rcond_A", fl.value[11] - ref.rcond_a)
-        note("rcond_B", fl.value[12] - ref.rcond_b)
-        assert np.all(fl.value[6:9] >= 0.0)  # inside the limits
+    worst = matrix_and_flag_differences(exported)
     assert max(worst.values()) <= 1e-12, worst
 
 
 def test_inverse_dynamics_matches_python(exported: Exported) -> None:
-    rng = np.random.default_rng(4)
-    worst, scale = 0.0, 0.0
-    for x in random_poses(exported.name, N_POSES // 2, seed=4):
-        xd = rng.normal(0.0, [0.5, 0.5, 0.05])
-        xdd = rng.normal(0.0, [2.0, 2.0, 0.2])
-        ref = python_efforts(exported.name, x, xd, xdd)
-        res = exported.lib.inverse_dynamics(x, xd, xdd)
-        assert res.code == 0
-        worst = max(worst, float(np.max(np.abs(res.value - ref))))
-        scale = max(scale, float(np.max(np.abs(ref))))
+    worst, scale = effort_difference(exported)
     # The 3-RSP's generic Python path (least squares on the 21 closure + task rows) carries
     # ~1e-12 relative noise: it meets the power balance to ~1e-12 J/s only, the C to 1e-14
     # (test_efforts_satisfy_the_power_balance).

@@ -205,6 +205,74 @@ def _bench_core(key: str) -> Callable[[], list[float]]:
     return compute
 
 
+_COMPARE: dict = {}
+
+
+def _compare(key: str) -> list[float]:
+    """``key`` of each mechanism's row of ``rrs-pin compare --json`` (3-RRS, 3-PRS, 3-RSP)."""
+    if not _COMPARE:
+        _COMPARE.update(_json("compare"))
+        for row in _COMPARE.values():  # "the only valid triplet of the 20"
+            assert row["valid_main_coordinates"] == [["alpha", "beta", "Z"]]
+    return [_COMPARE[name][key] for name in ("3rrs", "3prs", "3rsp")]
+
+
+def _compare_modes() -> list[float]:
+    found, kept = _compare("assembly_modes_found"), _compare("assembly_modes_in_working_mode")
+    return [v for pair in zip(found, kept, strict=True) for v in pair]
+
+
+def _compare_sections() -> list[float]:
+    area, z = _compare("largest_section_area_deg2"), _compare("largest_section_z_m")
+    z_lo, z_hi = _COMPARE["3prs"]["largest_section_z_range_m"]  # the 3-PRS plateau
+    for name in ("3rrs", "3rsp"):  # a single height: no plateau
+        assert np.ptp(_COMPARE[name]["largest_section_z_range_m"]) == 0.0, name
+    return [area[0], z[0], area[1], z_lo, z_hi, area[2], z[2]]
+
+
+def _compare_margins() -> list[float]:
+    tilt, kind = _compare("margin_tilt_deg"), _compare("margin_tilt_type")
+    return [v for pair in zip(tilt, kind, strict=True) for v in pair]
+
+
+def _compare_laws() -> list[float]:
+    _compare("peak_effort")
+    laws = [_COMPARE[name]["law"] for name in ("3rrs", "3prs", "3rsp")]
+    assert all(law["k"] == 2 for law in laws)
+    return [v for law in laws for v in (law["z_m"], math.degrees(law["amplitude_rad"]))]
+
+
+_FAMILY_BENCH: dict = {}
+
+
+def _family_units(kind: str) -> list[float]:
+    if not _FAMILY_BENCH:
+        _FAMILY_BENCH.update(_json("bench", "--quick", "--only", "families")["families"])
+    return [_FAMILY_BENCH[f"{name}_{kind}_units"] for name in ("3rrs", "3prs", "3rsp")]
+
+
+def _family_designs() -> list[float]:
+    from rrs_pin.mechanisms.registry import family
+
+    prs, rsp, rrs = (family(name) for name in ("3prs", "3rsp", "3rrs"))
+    assert prs.z_home == pytest.approx(rrs.z_home, abs=1e-12)  # "level at the 3-RRS home height"
+    assert rsp.design.L == rrs.design.L  # "the 3-RRS cranks"
+    d, e = prs.design, rsp.design
+    return [d.R, d.q_min, d.q_max, d.l, d.r, d.q_home, e.L, e.u_min, e.u_max, math.pi / e.q_home,
+            rsp.z_home]  # fmt: skip
+
+
+def _rsp_level_singularity() -> list[float]:
+    from rrs_pin.mechanisms.registry import family
+
+    rsp = family("3rsp")
+    _compare("margin_z_up_m")
+    up = _COMPARE["3rsp"]["margin_z_up_m"]
+    assert _COMPARE["3rsp"]["margin_z_up_type"] == 1
+    assert rsp.z_home + up == pytest.approx(rsp.design.L, abs=1e-9)  # "at Z = L"
+    return [up]
+
+
 FIGURES = [
     Figure("Z limits", r"\| `Z_min`, `Z_max` \| ([\d.]+) m, ([\d.]+) m \|", _z_limits, abs_=1e-6),
     Figure(
@@ -272,6 +340,68 @@ FIGURES = [
         r"\| law 4, paper model \| ([\d.e-]+) rad \(no friction\), ([\d.e-]+) rad \(friction\)",
         _forward_law4,
         rel=0.1,
+    ),
+    # the two types compared: `rrs-pin compare --json`, its costs from `rrs-pin bench`
+    Figure(
+        "family designs",
+        r"sliders at R = ([\d.]+) m \(stroke \[(\d+), (\d+)\] m\), rods\n  l = ([\d.]+) m, "
+        r"platform r = ([\d.]+) m\. Home: sliders at ([\d.]+) m,[^|]*?cranks \(L = ([\d.]+) m\) "
+        r"carry the spheres\.[^|]*?u ∈ \[([\d.]+), ([\d.]+)\] m\)\. Home: q = π/(\d), "
+        r"Z = ([\d.]+) m\.",
+        _family_designs,
+        abs_=5e-5,
+    ),
+    Figure(
+        "assembly modes",
+        r"in the home working mode \| (\d+) / (\d+) \| (\d+) / (\d+) \| (\d+) / (\d+) \|",
+        _compare_modes,
+    ),
+    Figure(
+        "largest family sections",
+        r"\| (\d+) deg², ([\d.]+) m \| (\d+) deg², ([\d.]+)-([\d.]+) m \(cone-limited\) \| "
+        r"(\d+) deg², ([\d.]+) m \|",
+        _compare_sections,
+        abs_=0.0006,
+    ),
+    Figure(
+        "singularity-free tilt",
+        r"around home \| ([\d.]+)° \(type (\d)\) \| ([\d.]+)° \(type (\d)\) \| "
+        r"([\d.]+)° \(type (\d)\) \|",
+        _compare_margins,
+        abs_=0.06,
+    ),
+    Figure(
+        "comparable laws",
+        r"Z, amplitude \| ([\d.]+) m, ([\d.]+)° \| ([\d.]+) m, ([\d.]+)° \| ([\d.]+) m, "
+        r"([\d.]+)° \|",
+        _compare_laws,
+        abs_=0.06,  # the degrees (1 decimal); the heights to the printed mm
+    ),
+    Figure(
+        "family peak efforts",
+        r"\(friction included\) \| ([\d.]+) N·m \| ([\d.]+) N \| ([\d.]+) N·m \|",
+        lambda: _compare("peak_effort"),
+        abs_=0.06,
+    ),
+    Figure(
+        "3-RSP level singularity",
+        r"\(q = π/2\), ([\d.]+) m above home",
+        _rsp_level_singularity,
+        abs_=5e-5,
+    ),
+    # one run of the costs (RNEA units, a shared machine): an order of magnitude
+    Figure(
+        "family DGM units",
+        r"eq\. 8 \+ pose from the points, ([\d.]+) RNEA units \| the same, ([\d.]+) units \| "
+        r"eq\. 8 \+ eq\. 9 explicit, ([\d.]+) units \|",
+        lambda: _family_units("dgm"),
+        rel=9.0,
+    ),
+    Figure(
+        "family IGM units",
+        r"\| IGM cost \| ([\d.]+) units \| ([\d.]+) units \| (\d+) units \(Newton",
+        lambda: _family_units("igm"),
+        rel=9.0,
     ),
     # timings: an order of magnitude (the quick benchmark on a shared machine)
     Figure(
@@ -343,6 +473,49 @@ def test_identification_figures(ident_experiment):
     ex = ident_experiment["excitation"]
     assert float(cond.group(1)) == pytest.approx(ex.condition_initial, abs=0.6)
     assert float(cond.group(2)) == pytest.approx(ex.condition, abs=0.6)
+
+
+def _wrapped(pattern: str) -> str:
+    """``pattern`` over a paragraph: each space matches any run of spaces and line breaks."""
+    return pattern.replace(" ", r"\s+")
+
+
+C_EXPORT = _wrapped(
+    r"Largest differences over the three: IGM ([\d.e-]+) rad, DGM ([\d.e-]+), A and B ([\d.e-]+), "
+    r"flags ([\d.e-]+); efforts ([\d.e-]+) N·m of (\d+) N·m \(3-RRS\), ([\d.e-]+) N of (\d+) N "
+    r"\(3-PRS\) and ([\d.e-]+) N·m of (\d+) N·m \(3-RSP\)"
+)
+
+
+def test_c_export_figures(c_exports):
+    """C - Python on the poses of tests/test_export_c.py (the session's compiled exports):
+    differences at machine precision to their order of magnitude (they depend on the compiler
+    and the CPU), the largest efforts to their printed digits."""
+    from .test_export_c import (
+        FAMILIES,
+        dgm_difference,
+        effort_difference,
+        igm_difference,
+        matrix_and_flag_differences,
+    )
+
+    match = re.search(C_EXPORT, README)
+    assert match, f"the README no longer says {C_EXPORT!r}"
+    printed = [float(g) for g in match.groups()]
+    exports = [c_exports(name) for name in FAMILIES]
+    matrices = [matrix_and_flag_differences(ex) for ex in exports]
+    fresh_diffs = [
+        max(igm_difference(ex) for ex in exports),
+        max(dgm_difference(ex) for ex in exports),
+        max(max(m["A"], m["B"]) for m in matrices),
+        max(v for m in matrices for k, v in m.items() if k not in ("A", "B")),
+    ]
+    efforts = [effort_difference(ex) for ex in exports]
+    for p, f in zip(printed[:4], fresh_diffs, strict=True):
+        assert f / 10 <= p <= f * 10, (printed[:4], fresh_diffs)
+    for k, (worst, scale) in enumerate(efforts):
+        assert worst / 10 <= printed[4 + 2 * k] <= worst * 10, (FAMILIES[k], worst)
+        assert printed[5 + 2 * k] == pytest.approx(scale, abs=0.5), (FAMILIES[k], scale)
 
 
 # ----------------------------------------------------------------------------- coverage
