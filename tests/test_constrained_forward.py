@@ -27,15 +27,16 @@ def _states(chain, n=41):
     return chain_motion(chain, chain.create_data(), mm.x, mm.xd, mm.xdd)
 
 
-@CHAINS
-def test_accelerations_equal_the_reduced_engine(chain):
-    """Two formulations (tree + constraints, actuated coordinates) give one motion."""
+def relative_acceleration_gap(chain) -> float:
+    """Largest ``|a_constrained − a_reduced| / max(1, |a|)`` over 41 states of law 2 with random
+    efforts (the README quotes it: tests/test_readme_figures.py)."""
     qs, vs, _ = _states(chain)
     red = ReducedEngine(chain, qs[0])
     con = ConstrainedEngine(chain)
     assert con.massless == (chain is PAPER)  # the paper's rods: the dense KKT path
     rng = np.random.default_rng(3)
     nq = chain.model.nq
+    worst = 0.0
     for j in range(len(qs)):
         tau = rng.normal(scale=10.0, size=3)
         qd_a = vs[j][chain.actuated_v]
@@ -43,7 +44,14 @@ def test_accelerations_equal_the_reduced_engine(chain):
         y = con.initial_state(q, qd_a)
         np.testing.assert_allclose(y[nq:], v, atol=1e-12)
         a_con = con.rhs(0.0, y, tau)[nq:]
-        np.testing.assert_allclose(a_con, a, atol=1e-10 * max(1.0, float(np.abs(a).max())))
+        worst = max(worst, float(np.abs(a_con - a).max()) / max(1.0, float(np.abs(a).max())))
+    return worst
+
+
+@CHAINS
+def test_accelerations_equal_the_reduced_engine(chain):
+    """Two formulations (tree + constraints, actuated coordinates) give one motion."""
+    assert relative_acceleration_gap(chain) <= 1e-10
 
 
 @CHAINS

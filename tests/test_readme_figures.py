@@ -37,15 +37,23 @@ def _json(*argv: str) -> dict:
     return json.loads(out.getvalue())
 
 
+def _wrapped(pattern: str) -> str:
+    """``pattern`` over a paragraph: each space matches any run of spaces and line breaks."""
+    return pattern.replace(" ", r"\s+")
+
+
 @dataclass(frozen=True)
 class Figure:
-    """``pattern``'s groups, in order, against ``compute()``, within ``rel`` or ``abs_``."""
+    """``pattern``'s groups, in order, against ``compute()``, within ``rel`` or ``abs_`` (one
+    value, or one per group; ``rel`` ≥ 1: to an order of magnitude). ``upper``: the printed
+    numbers are bounds ("agree to 1e-12"), fresh ≤ printed."""
 
     name: str
     pattern: str
     compute: Callable[[], list[float]]
-    rel: float = 0.0
-    abs_: float = 0.0
+    rel: float | tuple[float, ...] = 0.0
+    abs_: float | tuple[float, ...] = 0.0
+    upper: bool = False
 
 
 # ----------------------------------------------------------------------------- computations
@@ -273,6 +281,150 @@ def _rsp_level_singularity() -> list[float]:
     return [up]
 
 
+def _constant(where: str) -> Callable[[], list[float]]:
+    """``"module:NAME.attr"``: a value the package defines (a setting the README states)."""
+
+    def compute() -> list[float]:
+        import importlib
+
+        module, path = where.split(":")
+        value = importlib.import_module(module)
+        for name in path.split("."):
+            value = getattr(value, name)
+        return [float(value)]
+
+    return compute
+
+
+def _paper_law(k: int):
+    from rrs_pin.analysis.trajectory import paper_law
+
+    return paper_law(k)
+
+
+def _newton_euler_vs_rnea() -> list[float]:
+    from rrs_pin.analysis.dynamics import inverse_dynamics
+    from rrs_pin.analysis.trajectory import paper_law, sample
+
+    worst = 0.0
+    for k in (1, 2, 3, 4):
+        t, mm = sample(paper_law(k), 201)
+        a, b = (inverse_dynamics(_paper(), t, mm.x, mm.xd, mm.xdd, method=m)
+                for m in ("pinocchio", "newton_euler"))  # fmt: skip
+        worst = max(worst, float(np.max(np.abs(a.Q - b.Q))), float(np.max(np.abs(a.Qm - b.Qm))))
+    return [worst]
+
+
+def _python_floor() -> list[float]:
+    import tomllib
+
+    spec = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["requires-python"]
+    assert spec.startswith(">="), spec
+    return [float(spec[2:])]
+
+
+def _memory_share() -> list[float]:
+    import os
+    from unittest import mock
+
+    from rrs_pin.core import memory
+
+    env = {k: v for k, v in os.environ.items() if k != "RRS_PIN_MEMORY_LIMIT"}
+    with mock.patch.dict(os.environ, env, clear=True), mock.patch.object(
+        memory, "_available", return_value=10**9
+    ):  # fmt: skip
+        return [100.0 * memory.memory_limit() / 10**9]
+
+
+_CHAINS: dict = {}
+
+
+def _closed_loop(name: str, method: str) -> dict:
+    """``chain_closed_loop`` of ``models/urdf/<name>.urdf`` along law 2 (201 samples)."""
+    if (name, method) not in _CHAINS:
+        from rrs_pin import ClosedChainModel
+        from rrs_pin.analysis.chain_forward import chain_closed_loop
+        from rrs_pin.analysis.trajectory import paper_law
+
+        chain = ClosedChainModel.from_urdf(ROOT / "models" / "urdf" / f"{name}.urdf")
+        res = chain_closed_loop(chain, paper_law(2), n=201, method=method)
+        _CHAINS[name, method] = res.summary()
+    return _CHAINS[name, method]
+
+
+def _constrained_paper_urdf() -> list[float]:
+    s = _closed_loop("rrs_paper", "constrained")
+    return [s["max_orientation_error_rad"], s["max_Z_error_m"]]
+
+
+def _drifts() -> list[float]:
+    return [_closed_loop(n, "constrained")["max_drift_before_projection_m"]
+            for n in ("rrs_cad", "rrs_paper")]  # fmt: skip
+
+
+def _reduced_engine() -> list[float]:
+    out = []
+    for name in ("rrs_cad", "rrs_paper"):
+        s = _closed_loop(name, "reduced")
+        out += [s["max_closure_residual_m"], s["max_orientation_error_rad"]]
+    return out
+
+
+def _engine_accelerations() -> list[float]:
+    from .test_constrained_forward import CAD, PAPER, relative_acceleration_gap
+
+    return [relative_acceleration_gap(CAD), relative_acceleration_gap(PAPER)]
+
+
+def _mujoco_settings() -> list[float]:
+    from rrs_pin.analysis.mjcf import MujocoSettings
+
+    ms = MujocoSettings()
+    assert ms.integrator == "RK4"
+    return [ms.timestep, *ms.solref, *ms.solimp, _paper().rod_mass]
+
+
+def _control_demo() -> list[float]:
+    import inspect
+
+    from rrs_pin.analysis.control import computed_torque_tracking
+
+    p = inspect.signature(computed_torque_tracking).parameters
+    return [100.0 * (p["payload_scale"].default - 1.0), p["tau_max"].default]
+
+
+def _sun_year(*sampling: str) -> dict:
+    return _json("sun", "--lat", "46.77", "--lon", "23.6", "--tz", "Europe/Bucharest",
+                 "--year", "2026", *sampling)  # fmt: skip
+
+
+def _synthesis_sampling() -> list[float]:
+    """The paper's design at Cluj: the synthesis's sampling against `sun --year`'s default."""
+    from rrs_pin.apps.synthesis_bounds import Sampling
+
+    s = Sampling()
+    coarse = _sun_year("--step", repr(s.step), "--day-step", str(s.day_step),
+                       "--energy-day-step", str(s.energy_day_step), "--energy-step",
+                       repr(s.energy_step), "--grid-step", repr(s.grid_step_deg),
+                       "--boundary-rays", str(s.boundary_rays))  # fmt: skip
+    fine = _sun_year()
+    out = [s.grid_step_deg, coarse["energy_days"]]
+    for key, scale in (("tracked_fraction", 1.0), ("peak_motor_torque_Nm", 1.0),
+                       ("annual_motor_energy_J", 1.0)):  # fmt: skip
+        a, b = coarse[key], fine[key]
+        a, b = (max(a), max(b)) if isinstance(a, list) else (a, b)
+        out += [a * scale, b * scale, 100.0 * (a / b - 1.0)]
+    return out
+
+
+def _epsilons() -> list[float]:
+    from rrs_pin import PAPER_EPSILON, TRACKING_EPSILON
+
+    sun_rate = 2.0 * math.pi / 86400.0  # a tracker's joints turn at the sun's rate [rad/s]
+    cut = 1.0 - sun_rate / math.hypot(sun_rate, PAPER_EPSILON)  # Coulomb's w/√(w² + ε²)
+    return [PAPER_EPSILON, TRACKING_EPSILON, sun_rate, PAPER_EPSILON, 100.0 * cut]
+
+
 FIGURES = [
     Figure("Z limits", r"\| `Z_min`, `Z_max` \| ([\d.]+) m, ([\d.]+) m \|", _z_limits, abs_=1e-6),
     Figure(
@@ -340,6 +492,120 @@ FIGURES = [
         r"\| law 4, paper model \| ([\d.e-]+) rad \(no friction\), ([\d.e-]+) rad \(friction\)",
         _forward_law4,
         rel=0.1,
+    ),
+    # the introduction, the quick start, the command line, the safeguards
+    Figure(
+        "Newton-Euler vs RNEA",
+        r"RNEA, which agree\n  to ([\d.e-]+)\)",
+        _newton_euler_vs_rnea,
+        upper=True,
+    ),
+    Figure("Python version", r"Python ≥ ([\d.]+), from", _python_floor, abs_=1e-9),
+    Figure(
+        "LEO pointing criterion",
+        r"pointing error vs ([\d.]+) × beamwidth",
+        _constant("rrs_pin.apps.leo:POINTING_FRACTION"),
+        abs_=1e-12,
+    ),
+    Figure(
+        "survival speed",
+        r"in the survival wind \(([\d.]+) m/s\)",
+        _constant("rrs_pin.apps.wind:SURVIVAL.speed"),
+        abs_=1e-12,
+    ),
+    Figure(
+        "memory limit",
+        r"\(default: (\d+) % of the available memory\)",
+        _memory_share,
+        abs_=1e-9,
+    ),
+    # forward dynamics: settings, the loaded chains' engines along law 2
+    Figure(
+        "engines' accelerations",
+        r"random efforts\) \| ([\d.e-]+) relative \| ([\d.e-]+) relative \|",
+        _engine_accelerations,
+        rel=9.0,  # differences at rounding level: their order of magnitude
+    ),
+    Figure(
+        "constrained law 2, paper URDF",
+        r" ([\d.e-]+) rad / ([\d.e-]+) m \|(?=\n\| closure residual of the samples)",
+        _constrained_paper_urdf,
+        rel=0.1,
+    ),
+    Figure(
+        "constrained closure, paper URDF",
+        r" ([\d.e-]+) m \|(?=\n\| largest residual found before a projection)",
+        lambda: [_closed_loop("rrs_paper", "constrained")["max_closure_residual_m"]],
+        rel=9.0,
+    ),
+    Figure(
+        "drift before a projection",
+        r"\(one step's drift\) \| ([\d.e-]+) m \| ([\d.e-]+) m \|",
+        _drifts,
+        rel=9.0,
+    ),
+    Figure(
+        "reduced engine",
+        r"reduced engine: closure residual, orientation error \| ([\d.e-]+) m, ([\d.e-]+) rad \| "
+        r"([\d.e-]+) m, ([\d.e-]+) rad \|",
+        _reduced_engine,
+        rel=(9.0, 0.1, 9.0, 0.1),  # closure residuals to their order of magnitude
+    ),
+    Figure(
+        "armature",
+        r"with a ([\d.e-]+) armature",
+        _constant("rrs_pin.core.constrained:_ARMATURE"),
+        abs_=1e-24,
+    ),
+    Figure(
+        "law 4 duration",
+        r"A single\n([\d.]+) s run",
+        lambda: [_paper_law(4).duration],
+        abs_=0.05,  # 3π/2 s, to the printed decimal
+    ),
+    Figure(
+        "MuJoCo settings",
+        r"RK4, timestep ([\d.e-]+) s, solref \(([\d.e-]+), (\d+)\), solimp\n\(([\d.]+), ([\d.]+), "
+        r"([\d.]+), ([\d.]+), (\d+)\), contacts off, and the `full` model with ([\d.]+) kg rods",
+        _mujoco_settings,
+        abs_=1e-12,
+    ),
+    Figure(
+        "computed-torque demo",
+        r"tracking with a (\d+) % heavier dish and ±(\d+) N·m saturation",
+        _control_demo,
+        abs_=1e-9,
+    ),
+    # the C export's flag threshold (its accuracy: test_c_export_figures)
+    Figure(
+        "C flag threshold",
+        r"\(flagged at ([\d.e-]+), as everywhere in rrs-pin\)",
+        _constant("rrs_pin.core.conditioning:SINGULARITY_RCOND"),
+        abs_=1e-15,
+    ),
+    # design synthesis: its sampling against `sun --year`'s default, the paper's design at Cluj
+    Figure(
+        "synthesis sampling",
+        _wrapped(
+            r"\(`--grid-step (\d+)`, (\d+) energy days a year\), so the check is that the same "
+            r"numbers come back through the ordinary CLI\. Against `sun --year` at its default "
+            r"sampling the objectives differ: for the paper's design at Cluj, coverage ([\d.]+) "
+            r"vs ([\d.]+) \(([+−][\d.]+) %\), peak torque ([\d.]+) vs ([\d.]+) N·m \(([+−][\d.]+) "
+            r"%\), annual energy (\d+) vs (\d+) J \(([+−][\d.]+) %\)"
+        ),
+        _synthesis_sampling,
+        abs_=(0, 0, 5e-5, 5e-5, 0.05, 0.05, 0.05, 0.05, 0.5, 0.5, 0.05),
+    ),
+    # your own design: the Coulomb smoothing per application
+    Figure(
+        "friction smoothing",
+        _wrapped(
+            r"([\d.e-]+) rad/s along the paper's laws \([^)]*\), ([\d.e-]+) rad/s for tracking "
+            r"\([^)]*\), whose joints turn at about ([\d.e-]+) rad/s: ([\d.e-]+) rad/s would cut "
+            r"their Coulomb torque by about (\d+) %"
+        ),
+        _epsilons,
+        abs_=(0, 0, 0.5e-5, 0, 5),  # "about": the sun's rate to 1 digit, the cut to 5 %
     ),
     # the two types compared: `rrs-pin compare --json`, its costs from `rrs-pin bench`
     Figure(
@@ -439,20 +705,28 @@ FIGURES = [
 ]
 
 
-def _within(printed: float, fresh: float, fig: Figure) -> bool:
-    if fig.rel >= 1.0:  # an order of magnitude (timings)
-        return fresh / (1 + fig.rel) <= printed <= fresh * (1 + fig.rel)
-    return abs(printed - fresh) <= max(fig.abs_, fig.rel * abs(fresh))
+def _within(printed: float, fresh: float, fig: Figure, k: int) -> bool:
+    rel = fig.rel[k] if isinstance(fig.rel, tuple) else fig.rel
+    abs_ = fig.abs_[k] if isinstance(fig.abs_, tuple) else fig.abs_
+    if fig.upper:
+        return fresh <= printed
+    if rel >= 1.0:  # an order of magnitude (timings, residuals at rounding level)
+        return fresh / (1 + rel) <= printed <= fresh * (1 + rel)
+    return abs(printed - fresh) <= max(abs_, rel * abs(fresh))
 
 
 @pytest.mark.parametrize("fig", FIGURES, ids=lambda f: f.name)
 def test_readme_figure(fig):
     match = re.search(fig.pattern, README)
     assert match, f"{fig.name}: the README no longer says {fig.pattern!r}"
-    printed = [float(g) for g in match.groups()]
+    printed = [float(g.replace("−", "-")) for g in match.groups()]
     fresh = fig.compute()
     assert len(fresh) == len(printed)
-    bad = [(p, f) for p, f in zip(printed, fresh, strict=True) if not _within(p, f, fig)]
+    bad = [
+        (p, f)
+        for k, (p, f) in enumerate(zip(printed, fresh, strict=True))
+        if not _within(p, f, fig, k)
+    ]
     assert bad == [], f"{fig.name}: README (printed, fresh) = {bad}"
 
 
@@ -473,11 +747,6 @@ def test_identification_figures(ident_experiment):
     ex = ident_experiment["excitation"]
     assert float(cond.group(1)) == pytest.approx(ex.condition_initial, abs=0.6)
     assert float(cond.group(2)) == pytest.approx(ex.condition, abs=0.6)
-
-
-def _wrapped(pattern: str) -> str:
-    """``pattern`` over a paragraph: each space matches any run of spaces and line breaks."""
-    return pattern.replace(" ", r"\s+")
 
 
 C_EXPORT = _wrapped(
