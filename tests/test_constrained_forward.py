@@ -148,37 +148,66 @@ def test_energy_balance_of_a_frictionless_run(chain):
     np.testing.assert_allclose(e - e[0], work, atol=1e-9)  # 2-3e-11 J measured
 
 
-def test_lcaba_loses_accuracy_at_small_mu():
-    """The figures of the module docstring: ``lcaba``'s gap to ``constraintDynamics`` grows
-    as the proximal ``μ`` shrinks, ``constraintDynamics`` stays exact."""
-    qs, vs, _ = _states(CAD, 5)
+LCABA_MUS = (1e-3, 1e-6, 1e-9, 1e-12)
+
+
+def lcaba_study(n: int = 41) -> dict[float, dict[str, float]]:
+    """``lcaba`` and ``constraintDynamics`` against the engine's accelerations on ``rrs_cad``
+    at ``n`` states of law 2 (efforts (5, -3, 2) N·m), per proximal ``μ``: the smallest and
+    largest ``lcaba`` gap, the largest ``constraintDynamics`` gap, and the iteration counts
+    (the README quotes them: tests/test_readme_figures.py)."""
+    qs, vs, _ = _states(CAD, n)
     con = ConstrainedEngine(CAD)
     model = CAD.model
     nq = model.nq
-    y = con.initial_state(qs[2], vs[2][CAD.actuated_v])
     tau = np.array([5.0, -3.0, 2.0])
-    exact = con.rhs(0.0, y, tau)[nq:]
     tau_full = np.zeros(model.nv)
     tau_full[CAD.actuated_v] = tau
-    gaps = {}
-    for mu in (1e-3, 1e-6, 1e-12):
-        data = model.createData()
-        cds = pin.StdVec_RigidConstraintData()
-        for cm in con.cms:
-            cds.append(cm.createData())
-        pin.computeJointMinimalOrdering(model, data, con.cms)
-        prox = pin.ProximalSettings(1e-14, mu, 50)
-        a = pin.lcaba(model, data, y[:nq], y[nq:], tau_full, con.cms, cds, prox)
-        gaps[mu] = float(np.abs(a - exact).max())
-        data2 = model.createData()
-        cds2 = pin.StdVec_RigidConstraintData()
-        for cm in con.cms:
-            cds2.append(cm.createData())
-        pin.initConstraintDynamics(model, data2, con.cms, cds2)
-        prox = pin.ProximalSettings(1e-14, mu, 50)
-        a_cd = pin.constraintDynamics(model, data2, y[:nq], y[nq:], tau_full, con.cms, cds2, prox)
-        assert np.abs(a_cd - exact).max() < 1e-11
-    assert gaps[1e-3] < 1e-9 < gaps[1e-6] < 1e-6 < 1e-4 < gaps[1e-12]
+    out = {}
+    for mu in LCABA_MUS:
+        gaps, its, cd_gaps, cd_its = [], [], [], []
+        for q, v in zip(qs, vs, strict=True):
+            y = con.initial_state(q, v[CAD.actuated_v])
+            exact = con.rhs(0.0, y, tau)[nq:]
+            data = model.createData()
+            cds = pin.StdVec_RigidConstraintData()
+            for cm in con.cms:
+                cds.append(cm.createData())
+            pin.computeJointMinimalOrdering(model, data, con.cms)
+            prox = pin.ProximalSettings(1e-14, mu, 50)
+            a = pin.lcaba(model, data, y[:nq], y[nq:], tau_full, con.cms, cds, prox)
+            gaps.append(float(np.abs(a - exact).max()))
+            its.append(prox.iter)
+            data2 = model.createData()
+            cds2 = pin.StdVec_RigidConstraintData()
+            for cm in con.cms:
+                cds2.append(cm.createData())
+            pin.initConstraintDynamics(model, data2, con.cms, cds2)
+            prox2 = pin.ProximalSettings(1e-14, mu, 50)
+            a_cd = pin.constraintDynamics(
+                model, data2, y[:nq], y[nq:], tau_full, con.cms, cds2, prox2
+            )
+            cd_gaps.append(float(np.abs(a_cd - exact).max()))
+            cd_its.append(prox2.iter)
+        out[mu] = {
+            "lcaba_min": min(gaps),
+            "lcaba_max": max(gaps),
+            "lcaba_iterations_min": min(its),
+            "lcaba_iterations_max": max(its),
+            "cd_max": max(cd_gaps),
+            "cd_iterations_min": min(cd_its),
+            "cd_iterations_max": max(cd_its),
+        }
+    return out
+
+
+def test_lcaba_loses_accuracy_at_small_mu():
+    """``lcaba``'s gap to ``constraintDynamics`` grows as the proximal ``μ`` shrinks,
+    ``constraintDynamics`` stays exact."""
+    study = lcaba_study()
+    assert all(s["cd_max"] < 1e-11 for s in study.values())
+    assert study[1e-3]["lcaba_max"] < 1e-9 < study[1e-6]["lcaba_min"]
+    assert study[1e-6]["lcaba_max"] < 1e-6 < 1e-4 < study[1e-12]["lcaba_min"]
 
 
 def test_regularised_path_equals_the_dense_kkt_solve():

@@ -376,6 +376,23 @@ def _engine_accelerations() -> list[float]:
     return [relative_acceleration_gap(CAD), relative_acceleration_gap(PAPER)]
 
 
+def _lcaba() -> list[float]:
+    from .test_constrained_forward import lcaba_study
+
+    st = lcaba_study()
+    small = [st[mu] for mu in (1e-6, 1e-9, 1e-12)]
+    assert st[1e-3]["lcaba_iterations_min"] == st[1e-3]["lcaba_iterations_max"]
+    return (
+        [st[1e-3]["lcaba_min"], st[1e-3]["lcaba_max"], st[1e-3]["lcaba_iterations_max"]]
+        + [v for mu in (1e-6, 1e-9, 1e-12) for v in (st[mu]["lcaba_min"], st[mu]["lcaba_max"])]
+        + [
+            max(s["cd_max"] for s in small),
+            min(s["cd_iterations_min"] for s in small),
+            max(s["cd_iterations_max"] for s in small),
+        ]
+    )
+
+
 def _mujoco_settings() -> list[float]:
     from rrs_pin.analysis.mjcf import MujocoSettings
 
@@ -550,6 +567,18 @@ FIGURES = [
         r"([\d.e-]+) m, ([\d.e-]+) rad \|",
         _reduced_engine,
         rel=(9.0, 0.1, 9.0, 0.1),  # closure residuals to their order of magnitude
+    ),
+    Figure(
+        "lcaba study",
+        _wrapped(
+            r"its gap to the engine's accelerations is ([\d.e-]+) to ([\d.e-]+) at `μ = 1e-3` "
+            r"\((\d+) iterations\), ([\d.e-]+) to ([\d.e-]+) at 1e-6, ([\d.e-]+) to ([\d.e-]+) at "
+            r"1e-9 and ([\d.e-]+) to ([\d.e-]+) at 1e-12; `constraintDynamics` stays within "
+            r"([\d.e-]+) at any `μ ≤ 1e-6`, in (\d+) to (\d+) iterations"
+        ),
+        _lcaba,
+        # rounding-level gaps to their order of magnitude, lcaba's growing gap to 2 digits
+        rel=(9.0, 9.0, 0.0, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 9.0, 0.0, 0.0),
     ),
     Figure(
         "armature",
@@ -789,8 +818,24 @@ def test_c_export_figures(c_exports):
 
 # ----------------------------------------------------------------------------- coverage
 NUMBER = re.compile(r"(?<![\w.])[-−+]?\d+(?:\.\d+)?(?:e[-−+]?\d+)?")
+#: names, not figures: mechanisms, the paper's equations, figures and sections, laws, types
+LABEL = re.compile(
+    r"\b3-(?:RRS|PRS|RSP|DOF)\b|\b(?:eqs?|Figs?)\. \(?\d+\)?(?:-\d+)?|§\d+(?:\.\d+)*"
+    r"|\b(?:law|k =) \d\b|\btype[- ]\d(?:/\d)?\b|\d-core|det [AB] = 0"
+)
 
-#: README sections whose every number is a checked figure or a declared input
+#: sections other tests own (their figures are checked there, or not yet)
+ELSEWHERE = {
+    "Benchmarks": "one run's timings, edited with tests/test_bench_core.py",
+    "Identification and calibration (a model twin of your hardware)": (
+        "the synthetic experiment, test_identification_figures and tests/test_identification.py"
+    ),
+}
+
+#: per README section ("" is the introduction): the numbers that are not figures ("inputs":
+#: options the figures are computed with, labels, other sources' values), figures another test
+#: bounds ("not_checked_here"), and the few one-off measurements no command reproduces
+#: ("unchecked", each with its reason)
 CHECKED = {
     "Results compared with the paper": {
         # labels and the paper's own values (its column), not rrs-pin figures
@@ -807,16 +852,94 @@ CHECKED = {
         # the windy sizing's margin: tests/test_guides.py::test_tracker_designer_guide runs it
         + ["+0.058"],
     },
+    "Quick start": {
+        "unchecked": ["1", "38", "59"],  # the reproduction's wall and CPU time: one timing
+    },
+    "Command line": {
+        "not_checked_here": ["2"],  # the exit status of bad input: tests/test_cli_errors.py
+    },
+    "Never silently wrong, never destructive": {
+        # one measurement of a scan's peak memory; tests/test_memory.py checks that the peak
+        # does not grow with the grid
+        "unchecked": ["6.9e7", "0.4"],
+    },
+    "Forward dynamics (beyond the paper)": {
+        # tolerances, gains, durations, sample and state counts, segments; the μ of the study
+        "inputs": "1e-10 400 40 1 0.3 0.5 201 41 4 1e-3 1e-6 1e-9 1e-12".split(),
+        "not_checked_here": [
+            "2.7e-10",  # tests/test_forward.py::test_reduced_and_constrained_agree_on_full_model
+            "7e-10",  # (the same, with friction; bound 1e-8)
+            "4.2e-10",  # tests/test_forward.py::test_energy_conserved_free_motion (bound 1e-8)
+            "1.7e-8",  # tests/test_mjcf.py::test_cross_check_law_2_first_half_second (1e-6)
+            "2.6e-4",  # tests/test_cli_simulate.py, the whole law against MuJoCo (bound 1e-3)
+            # the engine's rule: test_regularised_path_equals_the_dense_kkt_solve
+            "1e-11",
+        ],
+        "unchecked": [
+            "2e-7",  # the refinement's gap on rsp_paper.urdf, measured once (core/constrained.py)
+            # the runs without projection: four more law-2 runs (about 8 s) through a private
+            # torque helper; test_projection_is_what_keeps_the_closures shows what they show
+            "6.0e-11",
+            "1.5e-12",
+            "4.5e-11",
+            "2.0e-12",
+            "+10",  # law 4's linearised eigenvalues: a one-off analysis (test_forward.py says it too)
+        ],
+    },
+    "Any closed chain from files": {
+        # crank 1, law 2, 1000 poses, the 3d/6d constraint types, the delta's 3 idle spins
+        "inputs": "1 0.42 2 1000 3 6".split(),
+        # tolerances of the tests they name: tests/test_chain.py (rrs_paper), test_fourbar.py,
+        # test_cad_robot.py (MuJoCo: bound 1e-6; the round trip), tests/test_gepetto_*.py
+        "not_checked_here": "1e-9 2.5e-8 1e-12 1e-7 1e-4".split(),
+    },
+    "C export for a controller": {
+        "inputs": ["0"],  # the value of RRSPIN_OK
+        # tests/test_export_c.py::test_efforts_satisfy_the_power_balance (relative 1e-13)
+        "not_checked_here": ["1e-13"],
+        # one run of `bench --only export_c`: timings of a loaded machine (load average 9 on 2)
+        "unchecked": "9 2 415 120 6.8 2.2 5.2".split(),
+    },
+    "The two types compared (paper eq. 1-18)": {
+        # the 20 triplets of 6 coordinates, the 9 unknowns of the 3-RSP's Newton, the 2° grid
+        "inputs": ["20", "9", "2"],
+        # tests/test_families_geometry.py (1000 poses, 1e-9), tests/test_families_dynamics.py
+        "not_checked_here": ["1000", "1e-9", "1e-8"],
+    },
+    "Your own design": {
+        "inputs": ["120"],  # the symmetric layout the design requires
+    },
 }
 
 
+def _sections(text: str) -> dict[str, str]:
+    """README sections by title ("" for the introduction), code and inline code removed."""
+    text = re.sub(r"```.*?```", "", text, flags=re.S)
+    chunks = text.split("\n## ")
+    out = {"": chunks[0]}
+    for chunk in chunks[1:]:
+        title, _, body = chunk.partition("\n")
+        out[title] = body
+    return {t: LABEL.sub(" ", re.sub(r"`[^`]*`", "", body)) for t, body in out.items()}
+
+
 def test_sections_are_covered():
+    """Every number outside the sections of ELSEWHERE is a figure read above, or one that a
+    section's entry in CHECKED declares (an input, a bound of another test, a one-off)."""
     text = README
-    for fig in FIGURES:  # blank out what the figures read
-        match = re.search(fig.pattern, text)
+    for pattern in [fig.pattern for fig in FIGURES] + [C_EXPORT]:  # blank what is read
+        match = re.search(pattern, text)
         if match:
             text = text[: match.start()] + " " * (match.end() - match.start()) + text[match.end() :]
-    for title, spec in CHECKED.items():
-        section = re.sub(r"`[^`]*`", "", text.split(f"## {title}\n", 1)[1].split("\n## ", 1)[0])
-        loose = set(NUMBER.findall(section)) - set(spec["inputs"]) - set(spec["not_checked_here"])
-        assert loose == set(), f"{title}: numbers no figure checks: {sorted(loose)}"
+    sections = _sections(text)
+    assert set(ELSEWHERE) <= set(sections) and set(CHECKED) <= set(sections)
+    for title, section in sections.items():
+        if title in ELSEWHERE:
+            continue
+        spec = CHECKED.get(title, {})
+        declared = set(spec.get("inputs", ())) | set(spec.get("not_checked_here", ()))
+        declared |= set(spec.get("unchecked", ()))
+        loose = set(NUMBER.findall(section)) - declared
+        assert loose == set(), (
+            f"{title or 'introduction'}: numbers no figure checks: {sorted(loose)}"
+        )
