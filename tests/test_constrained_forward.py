@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +28,7 @@ def _states(chain, n=41):
     return chain_motion(chain, chain.create_data(), mm.x, mm.xd, mm.xdd)
 
 
+@functools.cache  # shared with tests/test_readme_figures.py
 def relative_acceleration_gap(chain) -> float:
     """Largest ``|a_constrained − a_reduced| / max(1, |a|)`` over 41 states of law 2 with random
     efforts (the README quotes it: tests/test_readme_figures.py)."""
@@ -151,6 +153,7 @@ def test_energy_balance_of_a_frictionless_run(chain):
 LCABA_MUS = (1e-3, 1e-6, 1e-9, 1e-12)
 
 
+@functools.cache  # shared with tests/test_readme_figures.py
 def lcaba_study(n: int = 41) -> dict[float, dict[str, float]]:
     """``lcaba`` and ``constraintDynamics`` against the engine's accelerations on ``rrs_cad``
     at ``n`` states of law 2 (efforts (5, -3, 2) N·m), per proximal ``μ``: the smallest and

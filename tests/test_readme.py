@@ -68,6 +68,8 @@ RUN_ELSEWHERE = {
     "rrs-pin synthesize --lat 46.77 --lon 23.6 --tz Europe/Bucharest --out synth --pop 24 "
     "--gens 10 --json": ("tests/test_cli_synthesize.py", '"synthesize", *SITE'),
     "rrs-pin explore": ("tests/test_readme.py", "rrs-pin explore --html explore.html"),  # a server
+    # in full: the README's comparison table is its output
+    "rrs-pin compare --json": ("tests/test_readme_figures.py", '_json("compare")'),
 }
 
 

@@ -883,7 +883,7 @@ CHECKED = {
             "1.5e-12",
             "4.5e-11",
             "2.0e-12",
-            "+10",  # law 4's linearised eigenvalues: a one-off analysis (test_forward.py says it too)
+            "+10",  # law 4's linearised eigenvalues: a one-off analysis (as in test_forward.py)
         ],
     },
     "Any closed chain from files": {

@@ -353,13 +353,19 @@ def friction_efforts(mech: Mechanism, data: Any, state: ChainState, lam: FloatAr
     return qf + prismatic_friction(mech, data, state, ch.null_space_basis(data, state.q))
 
 
-def comparable_law(mech: Mechanism, k: int = 2, step: float = math.radians(2.0)) -> PaperLaw:
+def comparable_law(
+    mech: Mechanism,
+    k: int = 2,
+    step: float = math.radians(2.0),
+    scan: tuple[FloatArray, FloatArray] | None = None,
+) -> PaperLaw:
     """The paper's law ``k`` scaled to the family's workspace.
 
     ``Z`` = the height of the largest real-joint section; amplitude = ``min(π/6, 0.8 r_in)``
-    with ``r_in`` the largest tilt disc around (0, 0) inside that section.
+    with ``r_in`` the largest tilt disc around (0, 0) inside that section. ``scan``: the
+    ``area_scan(mech, step=step)`` already computed, if any (it is the costly part).
     """
-    zs, areas = area_scan(mech, step=step)
+    zs, areas = scan if scan is not None else area_scan(mech, step=step)
     z = float(np.median(zs[areas >= 0.995 * areas.max()]))  # middle of a plateau
     r_in = section(mech, z, step).inscribed_radius(real=True)
     return PaperLaw(k, z=z, amplitude=min(math.pi / 6.0, 0.8 * r_in))
@@ -460,7 +466,7 @@ def compare(
         zs, areas = area_scan(mech, n_z=12 if quick else 24)
         kbest = int(np.argmax(areas))
         margin = home_margin(mech, n_dir=12 if quick else 36)
-        law = comparable_law(mech)
+        law = comparable_law(mech, scan=None if quick else (zs, areas))  # the same 24 heights
         dyn = law_dynamics(mech, law, n=n_samples, friction=True)
         peak = float(np.max(np.abs(dyn.Qm)))
         peak_q = float(np.max(np.abs(dyn.Q)))
