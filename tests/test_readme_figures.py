@@ -5,9 +5,11 @@ A figure is a regular expression over README.md whose groups are the printed num
 function that recomputes them. The README must still contain the expression (editing a number
 without the test, or the test without the number, fails), and every number must agree within
 the tolerance of the figure: tight for deterministic results, an order of magnitude for the
-timings of ``rrs-pin bench`` (a shared, loaded machine). ``test_sections_are_covered`` fails
-on any number in a checked section that no figure reads and that is not one of the section's
-declared inputs (the options the figures are computed with).
+timings of ``rrs-pin bench`` (a shared, loaded machine) and for differences at rounding level.
+``test_sections_are_covered`` fails on any number of the README, outside the sections listed
+in ``ELSEWHERE``, that no figure reads and that its section does not declare in ``CHECKED``: an
+input (an option the figures are computed with, a label, a source's value), a figure another
+test bounds, or one of the few one-off measurements that no command reproduces.
 """
 
 from __future__ import annotations
@@ -853,7 +855,7 @@ CHECKED = {
         + ["+0.058"],
     },
     "Quick start": {
-        "unchecked": ["1", "38", "59"],  # the reproduction's wall and CPU time: one timing
+        "unchecked": ["54", "44", "5"],  # the reproduction's time in one run: a timing
     },
     "Command line": {
         "not_checked_here": ["2"],  # the exit status of bad input: tests/test_cli_errors.py
