@@ -5,9 +5,11 @@ A figure is a regular expression over README.md whose groups are the printed num
 function that recomputes them. The README must still contain the expression (editing a number
 without the test, or the test without the number, fails), and every number must agree within
 the tolerance of the figure: tight for deterministic results, an order of magnitude for the
-timings of ``rrs-pin bench`` (a shared, loaded machine). ``test_sections_are_covered`` fails
-on any number in a checked section that no figure reads and that is not one of the section's
-declared inputs (the options the figures are computed with).
+timings of ``rrs-pin bench`` (a shared, loaded machine) and for differences at rounding level.
+``test_sections_are_covered`` fails on any number of the README, outside the sections listed
+in ``ELSEWHERE``, that no figure reads and that its section does not declare in ``CHECKED``: an
+input (an option the figures are computed with, a label, a source's value), a figure another
+test bounds, or one of the few one-off measurements that no command reproduces.
 """
 
 from __future__ import annotations
@@ -37,15 +39,23 @@ def _json(*argv: str) -> dict:
     return json.loads(out.getvalue())
 
 
+def _wrapped(pattern: str) -> str:
+    """``pattern`` over a paragraph: each space matches any run of spaces and line breaks."""
+    return pattern.replace(" ", r"\s+")
+
+
 @dataclass(frozen=True)
 class Figure:
-    """``pattern``'s groups, in order, against ``compute()``, within ``rel`` or ``abs_``."""
+    """``pattern``'s groups, in order, against ``compute()``, within ``rel`` or ``abs_`` (one
+    value, or one per group; ``rel`` ≥ 1: to an order of magnitude). ``upper``: the printed
+    numbers are bounds ("agree to 1e-12"), fresh ≤ printed."""
 
     name: str
     pattern: str
     compute: Callable[[], list[float]]
-    rel: float = 0.0
-    abs_: float = 0.0
+    rel: float | tuple[float, ...] = 0.0
+    abs_: float | tuple[float, ...] = 0.0
+    upper: bool = False
 
 
 # ----------------------------------------------------------------------------- computations
@@ -205,6 +215,235 @@ def _bench_core(key: str) -> Callable[[], list[float]]:
     return compute
 
 
+_COMPARE: dict = {}
+
+
+def _compare(key: str) -> list[float]:
+    """``key`` of each mechanism's row of ``rrs-pin compare --json`` (3-RRS, 3-PRS, 3-RSP)."""
+    if not _COMPARE:
+        _COMPARE.update(_json("compare"))
+        for row in _COMPARE.values():  # "the only valid triplet of the 20"
+            assert row["valid_main_coordinates"] == [["alpha", "beta", "Z"]]
+    return [_COMPARE[name][key] for name in ("3rrs", "3prs", "3rsp")]
+
+
+def _compare_modes() -> list[float]:
+    found, kept = _compare("assembly_modes_found"), _compare("assembly_modes_in_working_mode")
+    return [v for pair in zip(found, kept, strict=True) for v in pair]
+
+
+def _compare_sections() -> list[float]:
+    area, z = _compare("largest_section_area_deg2"), _compare("largest_section_z_m")
+    z_lo, z_hi = _COMPARE["3prs"]["largest_section_z_range_m"]  # the 3-PRS plateau
+    for name in ("3rrs", "3rsp"):  # a single height: no plateau
+        assert np.ptp(_COMPARE[name]["largest_section_z_range_m"]) == 0.0, name
+    return [area[0], z[0], area[1], z_lo, z_hi, area[2], z[2]]
+
+
+def _compare_margins() -> list[float]:
+    tilt, kind = _compare("margin_tilt_deg"), _compare("margin_tilt_type")
+    return [v for pair in zip(tilt, kind, strict=True) for v in pair]
+
+
+def _compare_laws() -> list[float]:
+    _compare("peak_effort")
+    laws = [_COMPARE[name]["law"] for name in ("3rrs", "3prs", "3rsp")]
+    assert all(law["k"] == 2 for law in laws)
+    return [v for law in laws for v in (law["z_m"], math.degrees(law["amplitude_rad"]))]
+
+
+_FAMILY_BENCH: dict = {}
+
+
+def _family_units(kind: str) -> list[float]:
+    if not _FAMILY_BENCH:
+        _FAMILY_BENCH.update(_json("bench", "--quick", "--only", "families")["families"])
+    return [_FAMILY_BENCH[f"{name}_{kind}_units"] for name in ("3rrs", "3prs", "3rsp")]
+
+
+def _family_designs() -> list[float]:
+    from rrs_pin.mechanisms.registry import family
+
+    prs, rsp, rrs = (family(name) for name in ("3prs", "3rsp", "3rrs"))
+    assert prs.z_home == pytest.approx(rrs.z_home, abs=1e-12)  # "level at the 3-RRS home height"
+    assert rsp.design.L == rrs.design.L  # "the 3-RRS cranks"
+    d, e = prs.design, rsp.design
+    return [d.R, d.q_min, d.q_max, d.l, d.r, d.q_home, e.L, e.u_min, e.u_max, math.pi / e.q_home,
+            rsp.z_home]  # fmt: skip
+
+
+def _rsp_level_singularity() -> list[float]:
+    from rrs_pin.mechanisms.registry import family
+
+    rsp = family("3rsp")
+    _compare("margin_z_up_m")
+    up = _COMPARE["3rsp"]["margin_z_up_m"]
+    assert _COMPARE["3rsp"]["margin_z_up_type"] == 1
+    assert rsp.z_home + up == pytest.approx(rsp.design.L, abs=1e-9)  # "at Z = L"
+    return [up]
+
+
+def _constant(where: str) -> Callable[[], list[float]]:
+    """``"module:NAME.attr"``: a value the package defines (a setting the README states)."""
+
+    def compute() -> list[float]:
+        import importlib
+
+        module, path = where.split(":")
+        value = importlib.import_module(module)
+        for name in path.split("."):
+            value = getattr(value, name)
+        return [float(value)]
+
+    return compute
+
+
+def _paper_law(k: int):
+    from rrs_pin.analysis.trajectory import paper_law
+
+    return paper_law(k)
+
+
+def _newton_euler_vs_rnea() -> list[float]:
+    from rrs_pin.analysis.dynamics import inverse_dynamics
+    from rrs_pin.analysis.trajectory import paper_law, sample
+
+    worst = 0.0
+    for k in (1, 2, 3, 4):
+        t, mm = sample(paper_law(k), 201)
+        a, b = (inverse_dynamics(_paper(), t, mm.x, mm.xd, mm.xdd, method=m)
+                for m in ("pinocchio", "newton_euler"))  # fmt: skip
+        worst = max(worst, float(np.max(np.abs(a.Q - b.Q))), float(np.max(np.abs(a.Qm - b.Qm))))
+    return [worst]
+
+
+def _python_floor() -> list[float]:
+    import tomllib
+
+    spec = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["requires-python"]
+    assert spec.startswith(">="), spec
+    return [float(spec[2:])]
+
+
+def _memory_share() -> list[float]:
+    import os
+    from unittest import mock
+
+    from rrs_pin.core import memory
+
+    env = {k: v for k, v in os.environ.items() if k != "RRS_PIN_MEMORY_LIMIT"}
+    with mock.patch.dict(os.environ, env, clear=True), mock.patch.object(
+        memory, "_available", return_value=10**9
+    ):  # fmt: skip
+        return [100.0 * memory.memory_limit() / 10**9]
+
+
+_CHAINS: dict = {}
+
+
+def _closed_loop(name: str, method: str) -> dict:
+    """``chain_closed_loop`` of ``models/urdf/<name>.urdf`` along law 2 (201 samples)."""
+    if (name, method) not in _CHAINS:
+        from rrs_pin import ClosedChainModel
+        from rrs_pin.analysis.chain_forward import chain_closed_loop
+        from rrs_pin.analysis.trajectory import paper_law
+
+        chain = ClosedChainModel.from_urdf(ROOT / "models" / "urdf" / f"{name}.urdf")
+        res = chain_closed_loop(chain, paper_law(2), n=201, method=method)
+        _CHAINS[name, method] = res.summary()
+    return _CHAINS[name, method]
+
+
+def _constrained_paper_urdf() -> list[float]:
+    s = _closed_loop("rrs_paper", "constrained")
+    return [s["max_orientation_error_rad"], s["max_Z_error_m"]]
+
+
+def _drifts() -> list[float]:
+    return [_closed_loop(n, "constrained")["max_drift_before_projection_m"]
+            for n in ("rrs_cad", "rrs_paper")]  # fmt: skip
+
+
+def _reduced_engine() -> list[float]:
+    out = []
+    for name in ("rrs_cad", "rrs_paper"):
+        s = _closed_loop(name, "reduced")
+        out += [s["max_closure_residual_m"], s["max_orientation_error_rad"]]
+    return out
+
+
+def _engine_accelerations() -> list[float]:
+    from .test_constrained_forward import CAD, PAPER, relative_acceleration_gap
+
+    return [relative_acceleration_gap(CAD), relative_acceleration_gap(PAPER)]
+
+
+def _lcaba() -> list[float]:
+    from .test_constrained_forward import lcaba_study
+
+    st = lcaba_study()
+    small = [st[mu] for mu in (1e-6, 1e-9, 1e-12)]
+    assert st[1e-3]["lcaba_iterations_min"] == st[1e-3]["lcaba_iterations_max"]
+    return (
+        [st[1e-3]["lcaba_min"], st[1e-3]["lcaba_max"], st[1e-3]["lcaba_iterations_max"]]
+        + [v for mu in (1e-6, 1e-9, 1e-12) for v in (st[mu]["lcaba_min"], st[mu]["lcaba_max"])]
+        + [
+            max(s["cd_max"] for s in small),
+            min(s["cd_iterations_min"] for s in small),
+            max(s["cd_iterations_max"] for s in small),
+        ]
+    )
+
+
+def _mujoco_settings() -> list[float]:
+    from rrs_pin.analysis.mjcf import MujocoSettings
+
+    ms = MujocoSettings()
+    assert ms.integrator == "RK4"
+    return [ms.timestep, *ms.solref, *ms.solimp, _paper().rod_mass]
+
+
+def _control_demo() -> list[float]:
+    import inspect
+
+    from rrs_pin.analysis.control import computed_torque_tracking
+
+    p = inspect.signature(computed_torque_tracking).parameters
+    return [100.0 * (p["payload_scale"].default - 1.0), p["tau_max"].default]
+
+
+def _sun_year(*sampling: str) -> dict:
+    return _json("sun", "--lat", "46.77", "--lon", "23.6", "--tz", "Europe/Bucharest",
+                 "--year", "2026", *sampling)  # fmt: skip
+
+
+def _synthesis_sampling() -> list[float]:
+    """The paper's design at Cluj: the synthesis's sampling against `sun --year`'s default."""
+    from rrs_pin.apps.synthesis_bounds import Sampling
+
+    s = Sampling()
+    coarse = _sun_year("--step", repr(s.step), "--day-step", str(s.day_step),
+                       "--energy-day-step", str(s.energy_day_step), "--energy-step",
+                       repr(s.energy_step), "--grid-step", repr(s.grid_step_deg),
+                       "--boundary-rays", str(s.boundary_rays))  # fmt: skip
+    fine = _sun_year()
+    out = [s.grid_step_deg, coarse["energy_days"]]
+    for key, scale in (("tracked_fraction", 1.0), ("peak_motor_torque_Nm", 1.0),
+                       ("annual_motor_energy_J", 1.0)):  # fmt: skip
+        a, b = coarse[key], fine[key]
+        a, b = (max(a), max(b)) if isinstance(a, list) else (a, b)
+        out += [a * scale, b * scale, 100.0 * (a / b - 1.0)]
+    return out
+
+
+def _epsilons() -> list[float]:
+    from rrs_pin import PAPER_EPSILON, TRACKING_EPSILON
+
+    sun_rate = 2.0 * math.pi / 86400.0  # a tracker's joints turn at the sun's rate [rad/s]
+    cut = 1.0 - sun_rate / math.hypot(sun_rate, PAPER_EPSILON)  # Coulomb's w/√(w² + ε²)
+    return [PAPER_EPSILON, TRACKING_EPSILON, sun_rate, PAPER_EPSILON, 100.0 * cut]
+
+
 FIGURES = [
     Figure("Z limits", r"\| `Z_min`, `Z_max` \| ([\d.]+) m, ([\d.]+) m \|", _z_limits, abs_=1e-6),
     Figure(
@@ -273,6 +512,194 @@ FIGURES = [
         _forward_law4,
         rel=0.1,
     ),
+    # the introduction, the quick start, the command line, the safeguards
+    Figure(
+        "Newton-Euler vs RNEA",
+        r"RNEA, which agree\n  to ([\d.e-]+)\)",
+        _newton_euler_vs_rnea,
+        upper=True,
+    ),
+    Figure("Python version", r"Python ≥ ([\d.]+), from", _python_floor, abs_=1e-9),
+    Figure(
+        "LEO pointing criterion",
+        r"pointing error vs ([\d.]+) × beamwidth",
+        _constant("rrs_pin.apps.leo:POINTING_FRACTION"),
+        abs_=1e-12,
+    ),
+    Figure(
+        "survival speed",
+        r"in the survival wind \(([\d.]+) m/s\)",
+        _constant("rrs_pin.apps.wind:SURVIVAL.speed"),
+        abs_=1e-12,
+    ),
+    Figure(
+        "memory limit",
+        r"\(default: (\d+) % of the available memory\)",
+        _memory_share,
+        abs_=1e-9,
+    ),
+    # forward dynamics: settings, the loaded chains' engines along law 2
+    Figure(
+        "engines' accelerations",
+        r"random efforts\) \| ([\d.e-]+) relative \| ([\d.e-]+) relative \|",
+        _engine_accelerations,
+        rel=9.0,  # differences at rounding level: their order of magnitude
+    ),
+    Figure(
+        "constrained law 2, paper URDF",
+        r" ([\d.e-]+) rad / ([\d.e-]+) m \|(?=\n\| closure residual of the samples)",
+        _constrained_paper_urdf,
+        rel=0.1,
+    ),
+    Figure(
+        "constrained closure, paper URDF",
+        r" ([\d.e-]+) m \|(?=\n\| largest residual found before a projection)",
+        lambda: [_closed_loop("rrs_paper", "constrained")["max_closure_residual_m"]],
+        rel=9.0,
+    ),
+    Figure(
+        "drift before a projection",
+        r"\(one step's drift\) \| ([\d.e-]+) m \| ([\d.e-]+) m \|",
+        _drifts,
+        rel=9.0,
+    ),
+    Figure(
+        "reduced engine",
+        r"reduced engine: closure residual, orientation error \| ([\d.e-]+) m, ([\d.e-]+) rad \| "
+        r"([\d.e-]+) m, ([\d.e-]+) rad \|",
+        _reduced_engine,
+        rel=(9.0, 0.1, 9.0, 0.1),  # closure residuals to their order of magnitude
+    ),
+    Figure(
+        "lcaba study",
+        _wrapped(
+            r"its gap to the engine's accelerations is ([\d.e-]+) to ([\d.e-]+) at `μ = 1e-3` "
+            r"\((\d+) iterations\), ([\d.e-]+) to ([\d.e-]+) at 1e-6, ([\d.e-]+) to ([\d.e-]+) at "
+            r"1e-9 and ([\d.e-]+) to ([\d.e-]+) at 1e-12; `constraintDynamics` stays within "
+            r"([\d.e-]+) at any `μ ≤ 1e-6`, in (\d+) to (\d+) iterations"
+        ),
+        _lcaba,
+        # rounding-level gaps to their order of magnitude, lcaba's growing gap to 2 digits
+        rel=(9.0, 9.0, 0.0, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 9.0, 0.0, 0.0),
+    ),
+    Figure(
+        "armature",
+        r"with a ([\d.e-]+) armature",
+        _constant("rrs_pin.core.constrained:_ARMATURE"),
+        abs_=1e-24,
+    ),
+    Figure(
+        "law 4 duration",
+        r"A single\n([\d.]+) s run",
+        lambda: [_paper_law(4).duration],
+        abs_=0.05,  # 3π/2 s, to the printed decimal
+    ),
+    Figure(
+        "MuJoCo settings",
+        r"RK4, timestep ([\d.e-]+) s, solref \(([\d.e-]+), (\d+)\), solimp\n\(([\d.]+), ([\d.]+), "
+        r"([\d.]+), ([\d.]+), (\d+)\), contacts off, and the `full` model with ([\d.]+) kg rods",
+        _mujoco_settings,
+        abs_=1e-12,
+    ),
+    Figure(
+        "computed-torque demo",
+        r"tracking with a (\d+) % heavier dish and ±(\d+) N·m saturation",
+        _control_demo,
+        abs_=1e-9,
+    ),
+    # the C export's flag threshold (its accuracy: test_c_export_figures)
+    Figure(
+        "C flag threshold",
+        r"\(flagged at ([\d.e-]+), as everywhere in rrs-pin\)",
+        _constant("rrs_pin.core.conditioning:SINGULARITY_RCOND"),
+        abs_=1e-15,
+    ),
+    # design synthesis: its sampling against `sun --year`'s default, the paper's design at Cluj
+    Figure(
+        "synthesis sampling",
+        _wrapped(
+            r"\(`--grid-step (\d+)`, (\d+) energy days a year\), so the check is that the same "
+            r"numbers come back through the ordinary CLI\. Against `sun --year` at its default "
+            r"sampling the objectives differ: for the paper's design at Cluj, coverage ([\d.]+) "
+            r"vs ([\d.]+) \(([+−][\d.]+) %\), peak torque ([\d.]+) vs ([\d.]+) N·m \(([+−][\d.]+) "
+            r"%\), annual energy (\d+) vs (\d+) J \(([+−][\d.]+) %\)"
+        ),
+        _synthesis_sampling,
+        abs_=(0, 0, 5e-5, 5e-5, 0.05, 0.05, 0.05, 0.05, 0.5, 0.5, 0.05),
+    ),
+    # your own design: the Coulomb smoothing per application
+    Figure(
+        "friction smoothing",
+        _wrapped(
+            r"([\d.e-]+) rad/s along the paper's laws \([^)]*\), ([\d.e-]+) rad/s for tracking "
+            r"\([^)]*\), whose joints turn at about ([\d.e-]+) rad/s: ([\d.e-]+) rad/s would cut "
+            r"their Coulomb torque by about (\d+) %"
+        ),
+        _epsilons,
+        abs_=(0, 0, 0.5e-5, 0, 5),  # "about": the sun's rate to 1 digit, the cut to 5 %
+    ),
+    # the two types compared: `rrs-pin compare --json`, its costs from `rrs-pin bench`
+    Figure(
+        "family designs",
+        r"sliders at R = ([\d.]+) m \(stroke \[(\d+), (\d+)\] m\), rods\n  l = ([\d.]+) m, "
+        r"platform r = ([\d.]+) m\. Home: sliders at ([\d.]+) m,[^|]*?cranks \(L = ([\d.]+) m\) "
+        r"carry the spheres\.[^|]*?u ∈ \[([\d.]+), ([\d.]+)\] m\)\. Home: q = π/(\d), "
+        r"Z = ([\d.]+) m\.",
+        _family_designs,
+        abs_=5e-5,
+    ),
+    Figure(
+        "assembly modes",
+        r"in the home working mode \| (\d+) / (\d+) \| (\d+) / (\d+) \| (\d+) / (\d+) \|",
+        _compare_modes,
+    ),
+    Figure(
+        "largest family sections",
+        r"\| (\d+) deg², ([\d.]+) m \| (\d+) deg², ([\d.]+)-([\d.]+) m \(cone-limited\) \| "
+        r"(\d+) deg², ([\d.]+) m \|",
+        _compare_sections,
+        abs_=0.0006,
+    ),
+    Figure(
+        "singularity-free tilt",
+        r"around home \| ([\d.]+)° \(type (\d)\) \| ([\d.]+)° \(type (\d)\) \| "
+        r"([\d.]+)° \(type (\d)\) \|",
+        _compare_margins,
+        abs_=0.06,
+    ),
+    Figure(
+        "comparable laws",
+        r"Z, amplitude \| ([\d.]+) m, ([\d.]+)° \| ([\d.]+) m, ([\d.]+)° \| ([\d.]+) m, "
+        r"([\d.]+)° \|",
+        _compare_laws,
+        abs_=0.06,  # the degrees (1 decimal); the heights to the printed mm
+    ),
+    Figure(
+        "family peak efforts",
+        r"\(friction included\) \| ([\d.]+) N·m \| ([\d.]+) N \| ([\d.]+) N·m \|",
+        lambda: _compare("peak_effort"),
+        abs_=0.06,
+    ),
+    Figure(
+        "3-RSP level singularity",
+        r"\(q = π/2\), ([\d.]+) m above home",
+        _rsp_level_singularity,
+        abs_=5e-5,
+    ),
+    # one run of the costs (RNEA units, a shared machine): an order of magnitude
+    Figure(
+        "family DGM units",
+        r"eq\. 8 \+ pose from the points, ([\d.]+) RNEA units \| the same, ([\d.]+) units \| "
+        r"eq\. 8 \+ eq\. 9 explicit, ([\d.]+) units \|",
+        lambda: _family_units("dgm"),
+        rel=9.0,
+    ),
+    Figure(
+        "family IGM units",
+        r"\| IGM cost \| ([\d.]+) units \| ([\d.]+) units \| (\d+) units \(Newton",
+        lambda: _family_units("igm"),
+        rel=9.0,
+    ),
     # timings: an order of magnitude (the quick benchmark on a shared machine)
     Figure(
         "generic ID units",
@@ -309,20 +736,28 @@ FIGURES = [
 ]
 
 
-def _within(printed: float, fresh: float, fig: Figure) -> bool:
-    if fig.rel >= 1.0:  # an order of magnitude (timings)
-        return fresh / (1 + fig.rel) <= printed <= fresh * (1 + fig.rel)
-    return abs(printed - fresh) <= max(fig.abs_, fig.rel * abs(fresh))
+def _within(printed: float, fresh: float, fig: Figure, k: int) -> bool:
+    rel = fig.rel[k] if isinstance(fig.rel, tuple) else fig.rel
+    abs_ = fig.abs_[k] if isinstance(fig.abs_, tuple) else fig.abs_
+    if fig.upper:
+        return fresh <= printed
+    if rel >= 1.0:  # an order of magnitude (timings, residuals at rounding level)
+        return fresh / (1 + rel) <= printed <= fresh * (1 + rel)
+    return abs(printed - fresh) <= max(abs_, rel * abs(fresh))
 
 
 @pytest.mark.parametrize("fig", FIGURES, ids=lambda f: f.name)
 def test_readme_figure(fig):
     match = re.search(fig.pattern, README)
     assert match, f"{fig.name}: the README no longer says {fig.pattern!r}"
-    printed = [float(g) for g in match.groups()]
+    printed = [float(g.replace("−", "-")) for g in match.groups()]
     fresh = fig.compute()
     assert len(fresh) == len(printed)
-    bad = [(p, f) for p, f in zip(printed, fresh, strict=True) if not _within(p, f, fig)]
+    bad = [
+        (p, f)
+        for k, (p, f) in enumerate(zip(printed, fresh, strict=True))
+        if not _within(p, f, fig, k)
+    ]
     assert bad == [], f"{fig.name}: README (printed, fresh) = {bad}"
 
 
@@ -345,10 +780,64 @@ def test_identification_figures(ident_experiment):
     assert float(cond.group(2)) == pytest.approx(ex.condition, abs=0.6)
 
 
+C_EXPORT = _wrapped(
+    r"Largest differences over the three: IGM ([\d.e-]+) rad, DGM ([\d.e-]+), A and B ([\d.e-]+), "
+    r"flags ([\d.e-]+); efforts ([\d.e-]+) N·m of (\d+) N·m \(3-RRS\), ([\d.e-]+) N of (\d+) N "
+    r"\(3-PRS\) and ([\d.e-]+) N·m of (\d+) N·m \(3-RSP\)"
+)
+
+
+def test_c_export_figures(c_exports):
+    """C - Python on the poses of tests/test_export_c.py (the session's compiled exports):
+    differences at machine precision to their order of magnitude (they depend on the compiler
+    and the CPU), the largest efforts to their printed digits."""
+    from .test_export_c import (
+        FAMILIES,
+        dgm_difference,
+        effort_difference,
+        igm_difference,
+        matrix_and_flag_differences,
+    )
+
+    match = re.search(C_EXPORT, README)
+    assert match, f"the README no longer says {C_EXPORT!r}"
+    printed = [float(g) for g in match.groups()]
+    exports = [c_exports(name) for name in FAMILIES]
+    matrices = [matrix_and_flag_differences(ex) for ex in exports]
+    fresh_diffs = [
+        max(igm_difference(ex) for ex in exports),
+        max(dgm_difference(ex) for ex in exports),
+        max(max(m["A"], m["B"]) for m in matrices),
+        max(v for m in matrices for k, v in m.items() if k not in ("A", "B")),
+    ]
+    efforts = [effort_difference(ex) for ex in exports]
+    for p, f in zip(printed[:4], fresh_diffs, strict=True):
+        assert f / 10 <= p <= f * 10, (printed[:4], fresh_diffs)
+    for k, (worst, scale) in enumerate(efforts):
+        assert worst / 10 <= printed[4 + 2 * k] <= worst * 10, (FAMILIES[k], worst)
+        assert printed[5 + 2 * k] == pytest.approx(scale, abs=0.5), (FAMILIES[k], scale)
+
+
 # ----------------------------------------------------------------------------- coverage
 NUMBER = re.compile(r"(?<![\w.])[-−+]?\d+(?:\.\d+)?(?:e[-−+]?\d+)?")
+#: names, not figures: mechanisms, the paper's equations, figures and sections, laws, types
+LABEL = re.compile(
+    r"\b3-(?:RRS|PRS|RSP|DOF)\b|\b(?:eqs?|Figs?)\. \(?\d+\)?(?:-\d+)?|§\d+(?:\.\d+)*"
+    r"|\b(?:law|k =) \d\b|\btype[- ]\d(?:/\d)?\b|\d-core|det [AB] = 0"
+)
 
-#: README sections whose every number is a checked figure or a declared input
+#: sections other tests own (their figures are checked there, or not yet)
+ELSEWHERE = {
+    "Benchmarks": "one run's timings, edited with tests/test_bench_core.py",
+    "Identification and calibration (a model twin of your hardware)": (
+        "the synthetic experiment, test_identification_figures and tests/test_identification.py"
+    ),
+}
+
+#: per README section ("" is the introduction): the numbers that are not figures ("inputs":
+#: options the figures are computed with, labels, other sources' values), figures another test
+#: bounds ("not_checked_here"), and the few one-off measurements no command reproduces
+#: ("unchecked", each with its reason)
 CHECKED = {
     "Results compared with the paper": {
         # labels and the paper's own values (its column), not rrs-pin figures
@@ -365,16 +854,94 @@ CHECKED = {
         # the windy sizing's margin: tests/test_guides.py::test_tracker_designer_guide runs it
         + ["+0.058"],
     },
+    "Quick start": {
+        "unchecked": ["54", "44", "5"],  # the reproduction's time in one run: a timing
+    },
+    "Command line": {
+        "not_checked_here": ["2"],  # the exit status of bad input: tests/test_cli_errors.py
+    },
+    "Never silently wrong, never destructive": {
+        # one measurement of a scan's peak memory; tests/test_memory.py checks that the peak
+        # does not grow with the grid
+        "unchecked": ["6.9e7", "0.4"],
+    },
+    "Forward dynamics (beyond the paper)": {
+        # tolerances, gains, durations, sample and state counts, segments; the μ of the study
+        "inputs": "1e-10 400 40 1 0.3 0.5 201 41 4 1e-3 1e-6 1e-9 1e-12".split(),
+        "not_checked_here": [
+            "2.7e-10",  # tests/test_forward.py::test_reduced_and_constrained_agree_on_full_model
+            "7e-10",  # (the same, with friction; bound 1e-8)
+            "4.2e-10",  # tests/test_forward.py::test_energy_conserved_free_motion (bound 1e-8)
+            "1.7e-8",  # tests/test_mjcf.py::test_cross_check_law_2_first_half_second (1e-6)
+            "2.6e-4",  # tests/test_cli_simulate.py, the whole law against MuJoCo (bound 1e-3)
+            # the engine's rule: test_regularised_path_equals_the_dense_kkt_solve
+            "1e-11",
+        ],
+        "unchecked": [
+            "2e-7",  # the refinement's gap on rsp_paper.urdf, measured once (core/constrained.py)
+            # the runs without projection: four more law-2 runs (about 8 s) through a private
+            # torque helper; test_projection_is_what_keeps_the_closures shows what they show
+            "6.0e-11",
+            "1.5e-12",
+            "4.5e-11",
+            "2.0e-12",
+            "+10",  # law 4's linearised eigenvalues: a one-off analysis (as in test_forward.py)
+        ],
+    },
+    "Any closed chain from files": {
+        # crank 1, law 2, 1000 poses, the 3d/6d constraint types, the delta's 3 idle spins
+        "inputs": "1 0.42 2 1000 3 6".split(),
+        # tolerances of the tests they name: tests/test_chain.py (rrs_paper), test_fourbar.py,
+        # test_cad_robot.py (MuJoCo: bound 1e-6; the round trip), tests/test_gepetto_*.py
+        "not_checked_here": "1e-9 2.5e-8 1e-12 1e-7 1e-4".split(),
+    },
+    "C export for a controller": {
+        "inputs": ["0"],  # the value of RRSPIN_OK
+        # tests/test_export_c.py::test_efforts_satisfy_the_power_balance (relative 1e-13)
+        "not_checked_here": ["1e-13"],
+        # one run of `bench --only export_c`: timings of a loaded machine (load average 9 on 2)
+        "unchecked": "9 2 415 120 6.8 2.2 5.2".split(),
+    },
+    "The two types compared (paper eq. 1-18)": {
+        # the 20 triplets of 6 coordinates, the 9 unknowns of the 3-RSP's Newton, the 2° grid
+        "inputs": ["20", "9", "2"],
+        # tests/test_families_geometry.py (1000 poses, 1e-9), tests/test_families_dynamics.py
+        "not_checked_here": ["1000", "1e-9", "1e-8"],
+    },
+    "Your own design": {
+        "inputs": ["120"],  # the symmetric layout the design requires
+    },
 }
 
 
+def _sections(text: str) -> dict[str, str]:
+    """README sections by title ("" for the introduction), code and inline code removed."""
+    text = re.sub(r"```.*?```", "", text, flags=re.S)
+    chunks = text.split("\n## ")
+    out = {"": chunks[0]}
+    for chunk in chunks[1:]:
+        title, _, body = chunk.partition("\n")
+        out[title] = body
+    return {t: LABEL.sub(" ", re.sub(r"`[^`]*`", "", body)) for t, body in out.items()}
+
+
 def test_sections_are_covered():
+    """Every number outside the sections of ELSEWHERE is a figure read above, or one that a
+    section's entry in CHECKED declares (an input, a bound of another test, a one-off)."""
     text = README
-    for fig in FIGURES:  # blank out what the figures read
-        match = re.search(fig.pattern, text)
+    for pattern in [fig.pattern for fig in FIGURES] + [C_EXPORT]:  # blank what is read
+        match = re.search(pattern, text)
         if match:
             text = text[: match.start()] + " " * (match.end() - match.start()) + text[match.end() :]
-    for title, spec in CHECKED.items():
-        section = re.sub(r"`[^`]*`", "", text.split(f"## {title}\n", 1)[1].split("\n## ", 1)[0])
-        loose = set(NUMBER.findall(section)) - set(spec["inputs"]) - set(spec["not_checked_here"])
-        assert loose == set(), f"{title}: numbers no figure checks: {sorted(loose)}"
+    sections = _sections(text)
+    assert set(ELSEWHERE) <= set(sections) and set(CHECKED) <= set(sections)
+    for title, section in sections.items():
+        if title in ELSEWHERE:
+            continue
+        spec = CHECKED.get(title, {})
+        declared = set(spec.get("inputs", ())) | set(spec.get("not_checked_here", ()))
+        declared |= set(spec.get("unchecked", ()))
+        loose = set(NUMBER.findall(section)) - declared
+        assert loose == set(), (
+            f"{title or 'introduction'}: numbers no figure checks: {sorted(loose)}"
+        )
