@@ -20,6 +20,7 @@ from .cli_short import Session, bash_blocks, commands
 
 ROOT = Path(__file__).resolve().parents[1]
 GUIDES = ROOT / "docs" / "guides"
+README = (ROOT / "README.md").read_text()
 PAGES = sorted(GUIDES.glob("*.md"))
 
 
@@ -128,6 +129,13 @@ def test_identification_guide(tmp_path, ident_experiment):
     fit = ident["fit"]
     assert 0.7 * hardware.SIGMA_TAU < fit["rms_residual_total_Nm"] < 1.5 * hardware.SIGMA_TAU
     assert fit["rms_nominal_error_total_Nm"] > 10 * hardware.SIGMA_TAU  # the fit did something
+    # the README's figure: on the calibrated geometry the physical projection moves nothing by
+    # more than 1 σ, at a distance of
+    claim = re.search(r"Identified on the calibrated geometry, the projection moves nothing by "
+                      r"more than 1σ \(χ² = ([\d.]+)\)", " ".join(README.split()))  # fmt: skip
+    assert claim, "README: the calibrated identification's projection"
+    assert fit["physical"]["moved_sigma"] == {}
+    assert fit["physical"]["chi2"] == pytest.approx(float(claim[1]), abs=0.05)
     assert (tmp_path / "k4.csv").exists() and (tmp_path / "sim_id.csv").exists()
     # --design calib.json: the calibrated lengths, every other field the paper's
     status, out, _ = session.run("rrs-pin --design calib.json igm 0 0 0.85 --json")

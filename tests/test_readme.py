@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 import shlex
 from pathlib import Path
@@ -86,13 +87,29 @@ def test_command_table_runs_in_short_form(tmp_path, ident_experiment):
     session = Session(tmp_path)
     session.script("python examples/simulated_hardware.py --trajectory traj.csv --out .")
     failed = []
+    errs = {}
     for command in TABLE_COMMANDS:
         if command in RUN_ELSEWHERE:
             continue
         status, _, err = session.run(command)
+        errs[command] = err
         if status != 0:
             failed.append((command, err.strip().splitlines()[-1:]))
     assert failed == []
+    # The README's figures of this identification on the nominal (uncalibrated) geometry:
+    # the unconstrained c_R and the distance of the physical projection the warning gives
+    err = next(e for c, e in errs.items() if c.startswith("rrs-pin identify --data meas.csv"))
+    said = re.search(r"c_R = (-?[\d.]+) ± ([\d.]+) is negative.*χ² = ([\d.]+)", err)
+    assert said, err
+    flat = " ".join(README.split())
+    claim = re.search(r"c_R comes out at −([\d.]+) ± ([\d.]+) N·m·s/rad and the projection "
+                      r"moves it by ([\d.]+)σ \(χ² = ([\d.]+)\)", flat)  # fmt: skip
+    assert claim, "README: the uncalibrated identification figures"
+    assert float(said[1]) == pytest.approx(-float(claim[1]), rel=0.01)
+    assert float(said[2]) == pytest.approx(float(claim[2]), rel=0.02)
+    assert float(said[3]) == pytest.approx(float(claim[4]), abs=0.5)
+    moved = json.loads((tmp_path / "ident.json").read_text())["fit"]["physical"]["moved_sigma"]
+    assert moved["c_R"] == pytest.approx(float(claim[3]), abs=0.05)
     for name in ("k2.csv", "sim.csv", "law2.html", "explore.html", "ident.json", "calib.json",
                  "cad.csv", "cad.html", "rrs.xml", "prs.html", "law4.gif", "day.csv"):  # fmt: skip
         assert (tmp_path / name).stat().st_size > 0, name
