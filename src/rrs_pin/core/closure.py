@@ -30,6 +30,7 @@ __all__ = [
     "continuation",
     "jacobian",
     "lstsq",
+    "STEP_LIMIT",
     "neutral",
     "newton",
     "rank_tolerance",
@@ -38,6 +39,9 @@ __all__ = [
 ]
 
 _RANK_RTOL = SINGULAR_RCOND  # one rule (core/conditioning.py): rank tolerance = singular limit
+
+STEP_LIMIT = 0.3
+"""Largest Newton step per velocity coordinate [rad or m] (the step is scaled down to it)."""
 
 
 def rank_tolerance(s: FloatArray) -> float:
@@ -166,8 +170,8 @@ def newton(
         step = float(np.max(np.abs(dv))) if dv.size else 0.0
         if not math.isfinite(step):
             break
-        if step > 0.3:
-            dv *= 0.3 / step
+        if step > STEP_LIMIT:
+            dv *= STEP_LIMIT / step
         q = pin.integrate(model.pinocchio, q, dv)
     if raise_on_failure:
         raise ClosureNotConverged(res, it, f"closed chain {model.source}")

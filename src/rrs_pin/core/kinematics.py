@@ -17,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from rrs_pin.core.batch_igm import newton_batch, solve_grid
 from rrs_pin.core.closure import close_loops, continuation, jacobian, lstsq, newton, update
 from rrs_pin.core.conditioning import reciprocal_condition, singular
 from rrs_pin.core.data import ClosedChainData, ClosureResult
@@ -87,24 +88,28 @@ def igm_batch(
 ) -> BatchIgmResult:
     """:func:`igm` of many poses ``xs`` (N × n_c); never raises for one pose.
 
+    The poses are solved together (:mod:`rrs_pin.core.batch_igm`: the scalar Newton in
+    lockstep, one batched linear solve per step), each to the solution the scalar Newton
+    reaches from the same start.
+
     Args:
-        warm_start: start each pose from the previous solution (for a path); otherwise
-            every pose starts from ``q_guess`` (default home).
+        xs: poses (N, n_c); with ``warm_start``, a grid of poses (S₁, …, S_d, n_c) is
+            solved as a grid (results flat, row-major).
+        warm_start: start each pose from an already solved neighbour: along a path (N, n_c)
+            the previous samples, over a grid the neighbouring points (a pose that fails
+            from its neighbour is retried from ``q_guess``); otherwise every pose starts
+            from ``q_guess`` (default home).
     """
-    arr = np.asarray(xs, dtype=float).reshape(-1, model.n_coordinates)
+    arr = np.asarray(xs, dtype=float)
     q_ref = model.home() if q_guess is None else np.array(q_guess, dtype=float)
-    qs = np.empty((len(arr), model.nq))
-    resid = np.empty(len(arr))
-    conv = np.zeros(len(arr), dtype=bool)
-    prev = q_ref
-    for k, x in enumerate(arr):
-        r = newton(model, data, prev.copy(), None, tol, 60, False, target=x)
-        if not r.converged and warm_start:
-            r = newton(model, data, q_ref.copy(), None, tol, 60, False, target=x)
-        qs[k], resid[k], conv[k] = r.q, r.residual, r.converged
-        if warm_start and r.converged:
-            prev = r.q
-    return BatchIgmResult(qs, resid, conv)
+    if warm_start:
+        grid = arr.reshape(-1, model.n_coordinates) if arr.ndim <= 2 else arr
+        seed = (0,) if grid.ndim == 2 else None
+        sol = solve_grid(model, data, grid, q_ref, seed=seed, tol=tol)
+    else:
+        flat = arr.reshape(-1, model.n_coordinates)
+        sol = newton_batch(model, data, np.broadcast_to(q_ref, (len(flat), model.nq)), flat, tol)
+    return BatchIgmResult(sol.q, sol.residual, sol.converged)
 
 
 def dgm(

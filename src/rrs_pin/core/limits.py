@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from rrs_pin.core.data import ClosedChainData, ClosureResult
 from rrs_pin.core.exceptions import ClosureNotConverged, JointLimitViolated
@@ -24,6 +24,7 @@ __all__ = [
     "aligned_cones",
     "check_joint_limits",
     "checked",
+    "inside_joint_limits",
     "cone_angles",
     "cone_margin",
     "joint_limit_margin",
@@ -41,16 +42,27 @@ def joint_limits(model: ChainModel) -> tuple[tuple[str, float, float], ...]:
 
 
 def wrap_to_limits(model: ChainModel, q: ArrayLike) -> FloatArray:
-    """``q`` with each limited revolute joint shifted by a multiple of 2π into its limits
-    when one is (the same geometric configuration); other values unchanged (a copy)."""
+    """``q`` (…, nq) with each limited revolute joint shifted by a multiple of 2π into its
+    limits when one is (the same geometric configuration); other values unchanged (a copy)."""
     out = np.array(q, dtype=float)
     for _, iq, lo, hi, revolute in model.limits:
-        v = out[iq]
-        if revolute and not lo <= v <= hi:
-            k = math.ceil((lo - v) / (2.0 * math.pi))
-            if v + 2.0 * math.pi * k <= hi:
-                out[iq] = v + 2.0 * math.pi * k
+        if not revolute:
+            continue
+        v = out[..., iq]
+        k = np.ceil((lo - v) / (2.0 * math.pi))
+        shifted = v + 2.0 * math.pi * k
+        out[..., iq] = np.where(~((lo <= v) & (v <= hi)) & (shifted <= hi), shifted, v)
     return out
+
+
+def inside_joint_limits(model: ChainModel, q: ArrayLike) -> NDArray[np.bool_]:
+    """Every limited joint of ``q`` (…, nq) within its limits after :func:`wrap_to_limits`
+    (…,): the answer of :func:`check_joint_limits` without the exception."""
+    out = wrap_to_limits(model, q)
+    ok = np.ones(out.shape[:-1], dtype=bool)
+    for _, iq, lo, hi, _ in model.limits:
+        ok &= (lo <= out[..., iq]) & (out[..., iq] <= hi)
+    return ok
 
 
 def joint_limit_margin(model: ChainModel, q: ArrayLike) -> tuple[float, str]:

@@ -74,11 +74,12 @@ class ChainMechanism(Mechanism):
 
     def _cone_angles(self, data: ClosedChainData, qs: FloatArray, closed: BoolArray) -> FloatArray:
         """Angles (N, k) of the k closures that declare a cone [rad]; NaN where open."""
+        from rrs_pin.core.batch_igm import cone_angles_batch
+
         which = [i for i, c in enumerate(self.chain.cones) if c is not None]
         out = np.full((qs.shape[0], len(which)), np.nan)
-        if which:
-            for k in np.flatnonzero(closed):
-                out[k] = self.chain.cone_angles(data, qs[k])[which]
+        if which and closed.any():
+            out[closed] = cone_angles_batch(self.chain.chain_model, data, qs[closed])[:, which]
         return out
 
     def _inside_cones(self, angles: FloatArray) -> BoolArray:
@@ -91,33 +92,39 @@ class ChainMechanism(Mechanism):
 
     # ------------------------------------------------------------------ geometry
     def _solve_path(
-        self, data: ClosedChainData, xs: FloatArray, check: bool
+        self,
+        data: ClosedChainData,
+        xs: FloatArray,
+        check: bool,
+        shape: tuple[int, ...] | None = None,
     ) -> tuple[FloatArray, BoolArray, BoolArray]:
-        """Configurations of poses (N, m): warm-started Newton, refused by the limits."""
+        """Configurations of poses (N, m) by the batched Newton (:mod:`rrs_pin.core.batch_igm`),
+        warm-started from solved neighbours (retried from home), refused by the limits.
+
+        Args:
+            shape: the poses' grid shape (``N`` points in all); poses of two or more
+                dimensions are solved as a grid, others as a path from the first sample.
+        """
+        from rrs_pin.core.batch_igm import solve_grid
+        from rrs_pin.core.limits import inside_joint_limits
+
         chain = self.chain
-        n = xs.shape[0]
-        qs = np.full((n, chain.model.nq), np.nan)
-        closed = np.zeros(n, dtype=bool)
-        inside = np.zeros(n, dtype=bool)
         home = chain.home(data)
-        prev = home
-        for k in range(n):
-            if not np.all(np.isfinite(xs[k])):
-                continue
-            sol = chain.igm(data, xs[k], prev, raise_on_failure=False, check_limits=False)
-            if not sol.converged and prev is not home:
-                sol = chain.igm(data, xs[k], home, raise_on_failure=False, check_limits=False)
-            if not sol.converged:
-                continue
-            closed[k] = True
-            qs[k] = sol.q
-            prev = sol.q
-            if check:
-                try:
-                    chain.check_joint_limits(sol.q)
-                    inside[k] = True
-                except JointLimitViolated:
-                    inside[k] = False
+        grid = len(shape) >= 2 if shape is not None else False
+        sol = solve_grid(
+            chain.chain_model,
+            data,
+            xs.reshape(*shape, xs.shape[-1]) if grid and shape is not None else xs,
+            home,
+            wrap=True,
+            skip_nonfinite=True,
+            seed=None if grid else (0,),
+        )
+        closed = np.asarray(sol.converged, dtype=bool)
+        qs = np.where(closed[:, None], sol.q, np.nan)
+        inside = np.zeros(xs.shape[0], dtype=bool)
+        if check:
+            inside[closed] = inside_joint_limits(chain.chain_model, qs[closed])
         return qs, closed, inside
 
     def igm(self, x: ArrayLike) -> IgmSolution:
@@ -126,7 +133,7 @@ class ChainMechanism(Mechanism):
         shape = xx.shape[:-1]
         flat = xx.reshape(-1, self.n_coordinates)
         data = self.chain.create_data()
-        qs, closed, inside = self._solve_path(data, flat, check=True)
+        qs, closed, inside = self._solve_path(data, flat, check=True, shape=shape)
         q_a = np.where(closed[:, None], qs[:, self.chain.actuated_q], np.nan)
         angles = self._cone_angles(data, qs, closed)
         ideal = closed & inside
@@ -193,7 +200,7 @@ class ChainMechanism(Mechanism):
         shape = xx.shape[:-1]
         flat = xx.reshape(-1, self.n_coordinates)
         data = self.chain.create_data()
-        qs, closed, _ = self._solve_path(data, flat, check=False)
+        qs, closed, _ = self._solve_path(data, flat, check=False, shape=shape)
         a_list: list[FloatArray | None] = []
         b_list: list[FloatArray | None] = []
         rows = None
@@ -254,7 +261,7 @@ class ChainMechanism(Mechanism):
         shape = xx.shape[:-1]
         flat = xx.reshape(-1, self.n_coordinates)
         data = self.chain.create_data()
-        qs, closed, _ = self._solve_path(data, flat, check=False)
+        qs, closed, _ = self._solve_path(data, flat, check=False, shape=shape)
         pos = np.full((flat.shape[0], 3), np.nan)
         rot = np.full((flat.shape[0], 3, 3), np.nan)
         for k in range(flat.shape[0]):
@@ -371,7 +378,7 @@ class ChainMechanism(Mechanism):
             model.gravity.linear = np.asarray(gravity, dtype=float).reshape(3)
         data = chain.create_data()
         work = model.createData()
-        qs, closed, inside = self._solve_path(data, flat, check=True)
+        qs, closed, inside = self._solve_path(data, flat, check=True, shape=shape)
         tau = np.full((n, self.n_actuated), np.nan)
         task = self.has_task_frame
         twist = np.full((n, 6, self.n_actuated), np.nan) if task else None

@@ -1,0 +1,546 @@
+"""The IGM of many poses at once: the Newton of :func:`rrs_pin.core.closure.newton` run in
+lockstep over a batch, and the schedules that warm-start a path or a grid.
+
+Per pose and per iteration only Pinocchio's ``computeJointJacobians`` (which also places the
+joints), one copy of ``data.J`` and the placements of the few joints that carry a closure or
+the task frame are read; everything else is numpy over the whole batch: the frame placements,
+the closure and task residuals, the LOCAL_WORLD_ALIGNED frame Jacobians (``v_O + ω × p`` of
+the world-frame joint Jacobians), the Euler-rate map and one batched inverse for the steps.
+
+Each pose follows the scalar algorithm step for step (same residual, same step rule, same
+limit of 0.3 per coordinate, same stopping tests), so a pose solved in a batch lands where the
+scalar :func:`~rrs_pin.core.closure.newton` lands from the same start, to rounding. The batched
+inverse stands in for the rank-revealing least squares only where it provably gives the same
+step: a square system whose smallest singular value is certainly above the rank tolerance
+(``1/‖M⁻¹‖_F > 1e-9 max(1, ‖M‖_F)``); any other pose takes :func:`~rrs_pin.core.closure.lstsq`.
+
+Schedules (:func:`solve_path`, :func:`solve_grid`): along a path each sample starts from the
+solution of the previous one; the path is cut into chunks whose first samples are solved in
+sequence (each from the previous chunk's first), then the chunks advance side by side, one
+batch per step. Over a grid the points are solved by waves of growing index distance from the
+point nearest the start pose, each point from an already solved neighbour of the previous wave.
+A pose that fails from its neighbour is retried from the fallback configuration (home), as the
+scalar path does.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from rrs_pin.core.closure import STEP_LIMIT, lstsq, newton
+from rrs_pin.core.conditioning import SINGULAR_RCOND
+from rrs_pin.core.data import ClosedChainData
+from rrs_pin.core.limits import wrap_to_limits
+from rrs_pin.core.model import ChainModel, FloatArray
+
+__all__ = ["BatchPlan", "BatchSolve", "cone_angles_batch", "newton_batch", "plan_of", "solve_grid"]
+
+IntArray = NDArray[np.intp]
+BoolArray = NDArray[np.bool_]
+
+
+class BatchSolve(NamedTuple):
+    """Outcome of many IGM solves."""
+
+    q: FloatArray  # (N, nq) the last iterate (the solution where converged)
+    residual: FloatArray  # (N,) max |closure and task residual| [m, rad]
+    iterations: NDArray[np.int_]  # (N,)
+    converged: BoolArray  # (N,)
+
+
+class BatchPlan:
+    """What a batched evaluation reads of a model: the joints whose placements it needs, the
+    frames' fixed placements on them and the velocity columns that move each frame.
+
+    Built once per model (:func:`plan_of` keeps it in the data's cache); never written to.
+    """
+
+    def __init__(self, model: ChainModel) -> None:
+        pm = model.pinocchio
+        frames = [f for pair in model.closure_frames for f in pair]
+        self.ee = -1
+        if model.needs_frame:
+            self.ee = len(frames)
+            frames.append(model.end_effector_frame)
+        parents = [int(pm.frames[f].parentJoint) for f in frames]
+        self.joints = tuple(sorted(set(parents)))
+        self.frame_joint = np.array([self.joints.index(j) for j in parents], dtype=np.intp)
+        self.placement = np.array([pm.frames[f].placement.homogeneous for f in frames])
+        # the base (joint 0) has the identity placement: nothing to read
+        self.read = tuple(j for j in self.joints if j > 0)
+        self.read_slot = np.array(
+            [i for i, j in enumerate(self.joints) if j > 0], dtype=np.intp
+        )
+        self.base_slot = tuple(i for i, j in enumerate(self.joints) if j == 0)
+        mask = np.zeros((len(frames), model.nv))
+        for i, j in enumerate(parents):
+            for sj in pm.supports[j]:
+                if sj > 0:
+                    jm = pm.joints[sj]
+                    mask[i, jm.idx_v : jm.idx_v + jm.nv] = 1.0
+        self.mask = mask[:, None, :]  # (nf, 1, nv)
+        self.six_d = tuple(
+            (k, rows)
+            for k, (c, rows) in enumerate(zip(model.spec.closures, model.rows, strict=True))
+            if c.kind == "6d"
+        )
+        self.n_rows = model.n_rows + model.n_coordinates
+        self.square = self.n_rows == model.nv
+        self.joint_q = {
+            k: int(pm.joints[idx].idx_q)
+            for k, (kind, idx) in enumerate(model.coordinates)
+            if kind == "joint"
+        }
+        self.joint_v = {
+            k: int(pm.joints[idx].idx_v)
+            for k, (kind, idx) in enumerate(model.coordinates)
+            if kind == "joint"
+        }
+
+
+def plan_of(model: ChainModel, data: ClosedChainData) -> BatchPlan:
+    """The :class:`BatchPlan` of ``model``, cached in ``data`` (one data per model)."""
+    plan = data.cache.get("batch_igm_plan")
+    if not isinstance(plan, BatchPlan):
+        plan = BatchPlan(model)
+        data.cache["batch_igm_plan"] = plan
+    return plan
+
+
+class _Frames(NamedTuple):
+    h: FloatArray  # (B, nf, 4, 4) frame placements
+    jw: FloatArray  # (B, 6, nv) world-frame joint Jacobians (data.J)
+
+
+def _place(
+    model: ChainModel,
+    data: ClosedChainData,
+    plan: BatchPlan,
+    qs: FloatArray,
+    jacobians: bool = True,
+) -> _Frames:
+    """The Pinocchio part: one ``computeJointJacobians`` (``forwardKinematics`` without
+    ``jacobians``) per pose, then numpy."""
+    pm, d = model.pinocchio, data.data
+    b = qs.shape[0]
+    # views into the Pinocchio data, refreshed by every computeJointJacobians
+    jac, placed = d.J, [d.oMi[j] for j in plan.read]
+    jl: list[FloatArray] = []
+    hl: list[FloatArray] = []
+    keep_j, keep_h = jl.append, hl.append
+    if jacobians:
+        cjj = pin.computeJointJacobians
+        for q in qs:
+            cjj(pm, d, q)
+            keep_j(jac.copy())
+            for m in placed:
+                keep_h(m.homogeneous)
+    else:
+        fk = pin.forwardKinematics
+        for q in qs:
+            fk(pm, d, q)
+            for m in placed:
+                keep_h(m.homogeneous)
+    hj = np.empty((b, len(plan.joints), 4, 4))
+    if placed:
+        hj[:, plan.read_slot] = np.array(hl).reshape(b, len(placed), 4, 4)
+    for i in plan.base_slot:
+        hj[:, i] = np.eye(4)
+    jw = np.array(jl).reshape(b, 6, model.nv) if jacobians else np.empty((b, 6, 0))
+    return _Frames(hj[:, plan.frame_joint] @ plan.placement, jw)
+
+
+_EPS = np.zeros((3, 3, 3))
+_EPS[0, 1, 2] = _EPS[1, 2, 0] = _EPS[2, 0, 1] = 1.0
+_EPS[0, 2, 1] = _EPS[2, 1, 0] = _EPS[1, 0, 2] = -1.0
+
+
+def _euler(rot: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Batched :func:`~rrs_pin.core.rotations.euler_xyz_from_matrix` (same formulas)."""
+    beta = np.arctan2(rot[:, 0, 2], np.hypot(rot[:, 1, 2], rot[:, 2, 2]))
+    alpha = np.arctan2(-rot[:, 1, 2], rot[:, 2, 2])
+    gamma = np.arctan2(-rot[:, 0, 1], rot[:, 0, 0])
+    return alpha, beta, gamma
+
+
+def _residual(
+    model: ChainModel, plan: BatchPlan, fr: _Frames, qs: FloatArray, targets: FloatArray
+) -> FloatArray:
+    """Closure rows then task rows (B, n_rows + n_c), as the scalar Newton stacks them."""
+    b = qs.shape[0]
+    nc = len(model.closure_frames)
+    p = fr.h[:, :, :3, 3]
+    out = np.empty((b, plan.n_rows))
+    if model.all_3d:
+        out[:, : model.n_rows] = (p[:, 0 : 2 * nc : 2] - p[:, 1 : 2 * nc : 2]).reshape(b, -1)
+    else:
+        for k, rows in enumerate(model.rows):
+            out[:, rows.start : rows.start + 3] = p[:, 2 * k] - p[:, 2 * k + 1]
+        for k, rows in plan.six_d:
+            rel = fr.h[:, 2 * k, :3, :3] @ np.swapaxes(fr.h[:, 2 * k + 1, :3, :3], 1, 2)
+            for i in range(b):
+                out[i, rows.start + 3 : rows.stop] = pin.log3(rel[i])
+    task = out[:, model.n_rows :]
+    ang = None
+    for k, (kind, idx) in enumerate(model.coordinates):
+        if kind == "joint":
+            task[:, k] = qs[:, plan.joint_q[k]]
+        elif idx >= 3:
+            task[:, k] = p[:, plan.ee, idx - 3]
+        else:
+            if ang is None:
+                ang = _euler(fr.h[:, plan.ee, :3, :3])
+            task[:, k] = ang[idx]
+    task -= targets
+    rows = model.angle_rows
+    if rows.size:
+        task[:, rows] = np.remainder(task[:, rows] + np.pi, 2 * np.pi) - np.pi
+    return out
+
+
+def _jacobian(model: ChainModel, plan: BatchPlan, fr: _Frames) -> FloatArray:
+    """Closure Jacobian then task Jacobian (B, n_rows + n_c, nv), base axes."""
+    b, nv = fr.jw.shape[0], model.nv
+    nc = len(model.closure_frames)
+    # LOCAL_WORLD_ALIGNED: v_O + ω × p = v_O − [p]× ω on the columns that move each frame
+    skew = np.einsum("ijk,bfj->bfik", _EPS, fr.h[:, :, :3, 3])
+    w = fr.jw[:, None, 3:]
+    lin = (fr.jw[:, None, :3] - skew @ w) * plan.mask
+    out = np.zeros((b, plan.n_rows, nv))
+    if model.all_3d:
+        out[:, : model.n_rows] = (lin[:, 0 : 2 * nc : 2] - lin[:, 1 : 2 * nc : 2]).reshape(
+            b, -1, nv
+        )
+    else:
+        ang = w * plan.mask
+        for k, rows in enumerate(model.rows):
+            out[:, rows.start : rows.start + 3] = lin[:, 2 * k] - lin[:, 2 * k + 1]
+        for k, rows in plan.six_d:
+            out[:, rows.start + 3 : rows.stop] = ang[:, 2 * k] - ang[:, 2 * k + 1]
+    task = out[:, model.n_rows :]
+    rates = None
+    for k, (kind, idx) in enumerate(model.coordinates):
+        if kind == "joint":
+            task[:, k, plan.joint_v[k]] = 1.0
+        elif idx >= 3:
+            task[:, k] = lin[:, plan.ee, idx - 3]
+        else:
+            if rates is None:  # Euler-angle rates: E⁻¹ ω of the task frame
+                e_inv = _euler_rate_inverse(fr.h[:, plan.ee, :3, :3])
+                rates = e_inv @ (fr.jw[:, 3:] * plan.mask[plan.ee])
+            task[:, k] = rates[:, idx]
+    return out
+
+
+def _euler_rate_inverse(rot: FloatArray) -> FloatArray:
+    """``E⁻¹`` (B, 3, 3) of :func:`~rrs_pin.core.rotations.euler_rate_matrix_xyz` (closed
+    form; ``det E = cos β``)."""
+    a, b, _ = _euler(rot)
+    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
+    out = np.zeros((rot.shape[0], 3, 3))
+    out[:, 0, 0] = 1.0
+    out[:, 0, 1] = sa * sb / cb
+    out[:, 0, 2] = -ca * sb / cb
+    out[:, 1, 1] = ca
+    out[:, 1, 2] = sa
+    out[:, 2, 1] = -sa / cb
+    out[:, 2, 2] = ca / cb
+    return out
+
+
+def _steps(plan: BatchPlan, m: FloatArray, r: FloatArray) -> FloatArray:
+    """Minimum-norm least-squares steps ``m dv = −r`` (B, nv), as :func:`lstsq` gives them."""
+    b = m.shape[0]
+    if plan.square and b:
+        with np.errstate(all="ignore"):
+            try:
+                inv = np.linalg.inv(m)
+            except np.linalg.LinAlgError:
+                inv = None
+        if inv is not None:
+            with np.errstate(all="ignore"):
+                s_min = 1.0 / np.sqrt(np.sum(inv * inv, axis=(1, 2)))
+                s_max = np.sqrt(np.sum(m * m, axis=(1, 2)))
+                fast = s_min > SINGULAR_RCOND * np.maximum(1.0, s_max)
+            dv = -np.matmul(inv, r[:, :, None])[:, :, 0]
+            for k in np.flatnonzero(~fast):
+                dv[k], _ = lstsq(m[k], -r[k])
+            return dv
+    dv = np.empty((b, m.shape[2]))
+    for k in range(b):
+        dv[k], _ = lstsq(m[k], -r[k])
+    return dv
+
+
+def cone_angles_batch(model: ChainModel, data: ClosedChainData, qs: FloatArray) -> FloatArray:
+    """:func:`~rrs_pin.core.limits.cone_angles` of configurations ``qs`` (N, nq): (N,
+    n_closures) [rad], NaN for a closure without a cone."""
+    q = np.asarray(qs, dtype=float).reshape(-1, model.nq)
+    out = np.full((q.shape[0], len(model.closure_frames)), np.nan)
+    if all(c is None for c in model.cones) or not q.shape[0]:
+        return out
+    plan = plan_of(model, data)
+    h = _place(model, data, plan, q, jacobians=False).h
+    for k, cone in enumerate(model.cones):
+        if cone is None:
+            continue
+        a = h[:, 2 * k, :3, :3] @ np.asarray(cone.axis_a, dtype=float)
+        b = h[:, 2 * k + 1, :3, :3] @ np.asarray(cone.axis_b, dtype=float)
+        c = np.sum(a * b, axis=1) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
+        out[:, k] = np.arccos(np.clip(c, -1.0, 1.0))
+    return out
+
+
+def newton_batch(
+    model: ChainModel,
+    data: ClosedChainData,
+    q0: FloatArray,
+    targets: FloatArray,
+    tol: float = 1e-12,
+    max_iter: int = 60,
+) -> BatchSolve:
+    """:func:`~rrs_pin.core.closure.newton` with a task target, for B poses in lockstep.
+
+    Args:
+        q0: starts (B, nq); targets: main coordinates (B, n_c).
+    """
+    pm = model.pinocchio
+    q = np.array(q0, dtype=float).reshape(-1, model.nq)
+    tg = np.asarray(targets, dtype=float).reshape(q.shape[0], model.n_coordinates)
+    b = q.shape[0]
+    if b == 1:  # one pose: the scalar Newton is the same algorithm with less overhead
+        one = newton(model, data, q[0], None, tol, max_iter, False, target=tg[0])
+        return BatchSolve(
+            one.q[None].copy(),
+            np.array([one.residual]),
+            np.array([one.iterations]),
+            np.array([one.converged]),
+        )
+    plan = plan_of(model, data)
+    res = np.full(b, math.inf)
+    iters = np.zeros(b, dtype=int)
+    conv = np.zeros(b, dtype=bool)
+    active = np.arange(b)
+    for it in range(max_iter + 1):
+        if not active.size:
+            break
+        qa = q[active]
+        fr = _place(model, data, plan, qa)
+        r = _residual(model, plan, fr, qa, tg[active])
+        rn = np.max(np.abs(r), axis=1) if r.shape[1] else np.zeros(active.size)
+        res[active] = rn
+        iters[active] = it
+        done = rn <= tol
+        conv[active[done]] = True
+        go = ~done & np.isfinite(rn)
+        if it == max_iter or not go.any():
+            break
+        sub = _Frames(fr.h[go], fr.jw[go])
+        dv = _steps(plan, _jacobian(model, plan, sub), r[go])
+        step = np.max(np.abs(dv), axis=1) if dv.shape[1] else np.zeros(dv.shape[0])
+        ok = np.isfinite(step)
+        big = ok & (step > STEP_LIMIT)
+        dv[big] *= (STEP_LIMIT / step[big])[:, None]
+        moving = active[go][ok]
+        for k, d in zip(moving, dv[ok], strict=True):
+            q[k] = pin.integrate(pm, q[k], d)
+        active = moving
+    return BatchSolve(q, res, iters, conv)
+
+
+def _finish(model: ChainModel, sol: BatchSolve, wrap: bool) -> BatchSolve:
+    if not wrap or not sol.converged.any():
+        return sol
+    q = sol.q.copy()
+    q[sol.converged] = wrap_to_limits(model, q[sol.converged])
+    return BatchSolve(q, sol.residual, sol.iterations, sol.converged)
+
+
+class _Grid:
+    """The running state of a schedule: flat results and what has been solved."""
+
+    def __init__(
+        self,
+        model: ChainModel,
+        data: ClosedChainData,
+        flat: FloatArray,
+        start: FloatArray,
+        fallback: FloatArray,
+        tol: float,
+        max_iter: int,
+        wrap: bool,
+    ) -> None:
+        n = flat.shape[0]
+        self.model, self.data, self.flat = model, data, flat
+        self.start, self.fallback = start, fallback
+        self.start_is_fallback = bool(np.array_equal(start, fallback))
+        self.tol, self.max_iter, self.wrap = tol, max_iter, wrap
+        self.out = BatchSolve(
+            np.full((n, model.nq), np.nan),
+            np.full(n, math.inf),
+            np.zeros(n, dtype=int),
+            np.zeros(n, dtype=bool),
+        )
+
+    def solve(self, idx: IntArray, src: IntArray) -> None:
+        """Solve the points ``idx``, each from the solution of ``src`` (−1: the start
+        configuration); a point that fails from anything but the fallback is retried from
+        the fallback."""
+        if not idx.size:
+            return
+        model, out = self.model, self.out
+        own = src >= 0
+        starts = np.empty((idx.size, model.nq))
+        starts[own] = out.q[src[own]]
+        starts[~own] = self.start
+        sol = newton_batch(model, self.data, starts, self.flat[idx], self.tol, self.max_iter)
+        retry = np.flatnonzero(~sol.converged & (own | (not self.start_is_fallback)))
+        if retry.size:
+            again = newton_batch(
+                model,
+                self.data,
+                np.broadcast_to(self.fallback, (retry.size, model.nq)),
+                self.flat[idx[retry]],
+                self.tol,
+                self.max_iter,
+            )
+            for f in BatchSolve._fields:
+                getattr(sol, f)[retry] = getattr(again, f)
+        sol = _finish(model, sol, self.wrap)
+        for f in BatchSolve._fields:
+            getattr(out, f)[idx] = getattr(sol, f)
+
+
+def _stride(shape: tuple[int, ...], cap: int) -> int:
+    """The coarsest stride of the refinement: a power of two, at most ``cap`` and at most
+    half of the shortest axis (axes of one point do not count)."""
+    sizes = [n for n in shape if n > 1]
+    if not sizes:
+        return 1
+    s = 1
+    while 2 * s <= min(cap, (min(sizes) - 1) // 2):
+        s *= 2
+    return s
+
+
+def solve_grid(
+    model: ChainModel,
+    data: ClosedChainData,
+    xs: FloatArray,
+    q_start: FloatArray,
+    fallback: FloatArray | None = None,
+    tol: float = 1e-12,
+    max_iter: int = 60,
+    wrap: bool = False,
+    skip_nonfinite: bool = False,
+    seed: tuple[int, ...] | None = None,
+    stride: int | None = None,
+) -> BatchSolve:
+    """The IGM over a grid of poses ``xs`` (S₁, …, S_d, n_c), each point warm-started from
+    an already solved neighbour (flat results, (S₁⋯S_d, …)).
+
+    The points of the coarse grid (every ``stride``-th index on each axis) are solved
+    first, by waves of index distance from ``seed`` (default: the coarse point nearest the
+    pose of ``q_start``), each from its converged neighbour one step nearer (``q_start`` at
+    the seed; in one dimension from the last converged point before it, as a path). Then the
+    stride is halved down to 1, one axis after the other: each new point lies halfway
+    between two solved ones along that axis and starts from the one before it (the one after
+    it if that one failed; the fallback if both did), all of them in one batch. A point that
+    fails from a neighbour is retried from ``fallback`` (default ``q_start``).
+
+    Args:
+        wrap: wrap converged solutions into the joint limits (the scalar IGM's
+            ``check_limits=False`` result); neighbours start from the wrapped ones.
+        skip_nonfinite: leave non-finite poses unsolved (not converged, NaN).
+        stride: coarsest stride (a power of two; default up to 32, at most half the
+            shortest axis); 1: every point by waves.
+    """
+    xx = np.asarray(xs, dtype=float)
+    shape = tuple(int(n) for n in xx.shape[:-1])
+    flat = xx.reshape(-1, model.n_coordinates)
+    n = flat.shape[0]
+    q_ref = np.array(q_start, dtype=float)
+    fb = q_ref if fallback is None else np.array(fallback, dtype=float)
+    grid = _Grid(model, data, flat, q_ref, fb, tol, max_iter, wrap)
+    if not n:
+        return grid.out
+    finite = np.all(np.isfinite(flat), axis=1) if skip_nonfinite else np.ones(n, dtype=bool)
+    big = _stride(shape, 32) if stride is None else max(1, int(stride))
+    index = np.indices(shape).reshape(len(shape), -1)
+    strides = np.array([int(np.prod(shape[a + 1 :], dtype=int)) for a in range(len(shape))])
+    coarse = np.flatnonzero(np.all(index % big == 0, axis=0))
+    _solve_coarse(grid, index, strides, coarse, big, finite, q_ref, seed)
+    s = big // 2
+    while s >= 1:
+        for a in range(len(shape)):
+            new = np.ones(n, dtype=bool)
+            for b in range(len(shape)):
+                m = index[b] % (2 * s)
+                new &= (m == s) if b == a else ((index[b] % s == 0) if b < a else (m == 0))
+            idx = np.flatnonzero(new & finite)
+            before, after = idx - s * strides[a], idx + s * strides[a]
+            ok_after = index[a, idx] + s < shape[a]
+            src = np.where(grid.out.converged[before], before, -1)
+            use_after = (src < 0) & ok_after
+            use_after[use_after] = grid.out.converged[after[use_after]]
+            src[use_after] = after[use_after]
+            grid.solve(idx, src)
+        s //= 2
+    return grid.out
+
+
+def _solve_coarse(
+    grid: _Grid,
+    index: NDArray[np.int_],
+    strides: NDArray[np.int_],
+    coarse: IntArray,
+    big: int,
+    finite: BoolArray,
+    q_ref: FloatArray,
+    seed: tuple[int, ...] | None,
+) -> None:
+    """Waves over the coarse points (see :func:`solve_grid`)."""
+    from rrs_pin.core.task import pose
+
+    out = grid.out
+    live = coarse[finite[coarse]]
+    if not live.size:
+        return
+    cidx = index[:, live] // big
+    if seed is None:
+        x0 = pose(grid.model, grid.data, q_ref)
+        pts = grid.flat[live]
+        span = np.ptp(pts, axis=0)
+        span = np.where(span > 0.0, span, 1.0)
+        at = cidx[:, int(np.argmin(np.sum(np.abs((pts - x0) / span), axis=1)))]
+    else:
+        at = np.array(seed, dtype=int) // big
+    offset = cidx - at[:, None]
+    wave = np.sum(np.abs(offset), axis=0)
+    if index.shape[0] == 1 and not np.any(offset < 0):  # a path from its first point
+        prev = -1
+        for k in live:
+            grid.solve(np.array([k]), np.array([prev]))
+            if out.converged[k]:
+                prev = int(k)
+        return
+    flat_of = {int(k): i for i, k in enumerate(live)}
+    preds = []
+    for a in range(index.shape[0]):
+        step = -np.sign(offset[a]) * big * strides[a]
+        cand = np.where(offset[a] != 0, live + step, -1)
+        preds.append(np.array([c if c in flat_of else -1 for c in cand.tolist()]))
+    for w in range(int(wave.max()) + 1):
+        members = np.flatnonzero(wave == w)
+        src = np.full(members.size, -1)
+        for pr in preds:
+            cand = pr[members]
+            take = (src < 0) & (cand >= 0)
+            take[take] = out.converged[cand[take]]
+            src[take] = cand[take]
+        grid.solve(live[members], src)
