@@ -239,3 +239,31 @@ def test_limits_broadcast_over_configurations() -> None:
     for k in range(5):
         np.testing.assert_array_equal(wrapped[k], wrap_to_limits(model, qs[k]))
     assert inside_joint_limits(model, qs).tolist() == [True, True, False, False, True]
+
+
+@pytest.mark.parametrize("which", ["6d", "3d", "rod", "iso6d"])
+def test_six_d_closures_and_idle_freedoms_gepetto_like(tmp_path, which: str) -> None:
+    from .test_gepetto_like import _files
+
+    chain = ClosedChainModel.from_urdf(*_files(tmp_path, which))
+    model, data = chain.chain_model, chain.create_data()
+    home = chain.home(data)
+    x0 = chain.pose(data, home)
+    qs = np.array([pin.integrate(model.pinocchio, home, 0.05 * np.sin(np.arange(model.nv) + k))
+                   for k in range(4)])
+    plan = plan_of(model, data)
+    frames = _place(model, data, plan, qs)
+    r, m = _residual(model, plan, frames, qs, np.tile(x0, (4, 1))), _jacobian(model, plan, frames)
+    for k in range(4):
+        update(model, data, qs[k])
+        r_ref = np.concatenate([residual(model, data), task_error(model, data, qs[k], x0)])
+        m_ref = np.vstack([jacobian(model, data), task_jacobian(model, data, qs[k])])
+        np.testing.assert_allclose(r[k], r_ref, atol=1e-14, rtol=0.0)
+        np.testing.assert_allclose(m[k], m_ref, atol=1e-13, rtol=0.0)
+    t = np.linspace(0.0, 1.0, 25)[:, None]
+    xs = x0 + 0.03 * np.hstack([np.sin(2 * np.pi * t), np.cos(2 * np.pi * t) - 1.0])
+    q_ref, ok_ref = _scalar_path(chain, xs)
+    sol = solve_grid(model, data, xs, home, wrap=True, skip_nonfinite=True, seed=(0,))
+    np.testing.assert_array_equal(sol.converged, ok_ref)
+    assert ok_ref.sum() >= 5
+    np.testing.assert_allclose(sol.q[ok_ref], q_ref[ok_ref], atol=TOL, rtol=0.0)
