@@ -121,7 +121,15 @@ def benchmark(quick: bool = False) -> dict[str, float]:
     model timed in the same run (best of several interleaved repeats).
 
     Returns:
-        ``igm_generic_poses_per_s`` (IGM from home, the paper URDF loaded as a generic chain),
+        ``igm_generic_poses_per_s`` (the batched IGM from home of random poses, the paper URDF
+        loaded as a generic chain: :meth:`~rrs_pin.core.chain.ClosedChainModel.igm_batch`),
+        ``igm_generic_scalar_poses_per_s`` (the same poses by the scalar IGM one by one, the
+        reference) and ``igm_generic_speedup`` (their ratio), ``igm_generic_path_poses_per_s``
+        (the batched IGM along law 4, warm-started from solved samples) and
+        ``igm_generic_path_speedup`` (over the scalar IGM along the path, each sample from the
+        previous solution), ``igm_generic_grid_poses_per_s`` and ``igm_generic_grid_speedup``
+        (the same over an (α, β) grid of ±0.3 rad at Z = 0.85 m, 21 × 21, 11 × 11 when quick; the reference walks
+        the grid row by row from the previous point),
         ``id_generic_units_per_sample`` (projected inverse dynamics of one closed
         ``(q, v, a)``: efforts and closure forces), ``id_generic_pipeline_units_per_sample``
         (IGM continuation + task motion + inverse dynamics, per sample of law 4),
@@ -191,6 +199,31 @@ def benchmark(quick: bool = False) -> dict[str, float]:
     def igm() -> None:
         chain.igm_batch(data, poses)
 
+    home = chain.home(data)
+
+    def igm_scalar() -> None:  # the reference: the scalar IGM pose by pose, from home
+        for x in poses:
+            chain.igm(data, x, home, raise_on_failure=False, check_limits=False)
+
+    path = mm.x
+    side = 11 if quick else 21
+    ang = np.linspace(-0.3, 0.3, side)
+    grid = np.stack([*np.meshgrid(ang, ang, indexing="ij"), np.full((side, side), 0.85)], -1)
+
+    def igm_path() -> None:
+        chain.igm_batch(data, path, warm_start=True)
+
+    def igm_grid() -> None:
+        chain.igm_batch(data, grid, warm_start=True)
+
+    def scalar_path(xs: FloatArray) -> None:  # each pose from the previous solution
+        prev = home
+        for x in xs:
+            sol = chain.igm(data, x, prev, raise_on_failure=False, check_limits=False)
+            if not sol.converged and prev is not home:
+                sol = chain.igm(data, x, home, raise_on_failure=False, check_limits=False)
+            prev = sol.q if sol.converged else prev
+
     def forward() -> None:
         dyn.reset(qs[0])
         for j in range(n):
@@ -245,6 +278,11 @@ def benchmark(quick: bool = False) -> dict[str, float]:
         ("id", ident),
         ("pipe", pipeline),
         ("igm", igm),
+        ("igm_s", igm_scalar),
+        ("igm_path", igm_path),
+        ("igm_path_s", lambda: scalar_path(path)),
+        ("igm_grid", igm_grid),
+        ("igm_grid_s", lambda: scalar_path(grid.reshape(-1, 3))),
         ("fwd", forward),
         ("fwd_g", forward_generic),
         ("con", constrained),
@@ -264,6 +302,12 @@ def benchmark(quick: bool = False) -> dict[str, float]:
     _ = Path
     return {
         "igm_generic_poses_per_s": n_igm / best["igm"],
+        "igm_generic_scalar_poses_per_s": n_igm / best["igm_s"],
+        "igm_generic_speedup": best["igm_s"] / best["igm"],
+        "igm_generic_path_poses_per_s": len(path) / best["igm_path"],
+        "igm_generic_path_speedup": best["igm_path_s"] / best["igm_path"],
+        "igm_generic_grid_poses_per_s": grid[..., 0].size / best["igm_grid"],
+        "igm_generic_grid_speedup": best["igm_grid_s"] / best["igm_grid"],
         "id_generic_units_per_sample": best["id"] / n / unit,
         "id_generic_pipeline_units_per_sample": best["pipe"] / n / unit,
         "forward_rhs_units": best["fwd"] / n / unit,
