@@ -130,8 +130,12 @@ def test_batched_residual_and_jacobian_are_the_scalar_ones(name: str) -> None:
     model, data = chain.chain_model, chain.create_data()
     home = chain.home(data)
     rng = np.random.default_rng(3)
-    qs = np.array([pin.integrate(model.pinocchio, home, 0.2 * rng.standard_normal(model.nv))
-                   for _ in range(6)])
+    qs = np.array(
+        [
+            pin.integrate(model.pinocchio, home, 0.2 * rng.standard_normal(model.nv))
+            for _ in range(6)
+        ]
+    )
     x0 = chain.pose(data, home)
     targets = x0 + 0.01 * rng.standard_normal((6, x0.size))
     plan = plan_of(model, data)
@@ -249,8 +253,12 @@ def test_six_d_closures_and_idle_freedoms_gepetto_like(tmp_path, which: str) -> 
     model, data = chain.chain_model, chain.create_data()
     home = chain.home(data)
     x0 = chain.pose(data, home)
-    qs = np.array([pin.integrate(model.pinocchio, home, 0.05 * np.sin(np.arange(model.nv) + k))
-                   for k in range(4)])
+    qs = np.array(
+        [
+            pin.integrate(model.pinocchio, home, 0.05 * np.sin(np.arange(model.nv) + k))
+            for k in range(4)
+        ]
+    )
     plan = plan_of(model, data)
     frames = _place(model, data, plan, qs)
     r, m = _residual(model, plan, frames, qs, np.tile(x0, (4, 1))), _jacobian(model, plan, frames)

@@ -128,8 +128,8 @@ def benchmark(quick: bool = False) -> dict[str, float]:
         (the batched IGM along law 4, warm-started from solved samples) and
         ``igm_generic_path_speedup`` (over the scalar IGM along the path, each sample from the
         previous solution), ``igm_generic_grid_poses_per_s`` and ``igm_generic_grid_speedup``
-        (the same over an (α, β) grid of ±0.3 rad at Z = 0.85 m, 21 × 21, 11 × 11 when quick; the reference walks
-        the grid row by row from the previous point),
+        (the same over an (α, β) grid of ±0.3 rad at Z = 0.85 m, 21 × 21, 11 × 11 when
+        quick; the reference walks the grid row by row from the previous point),
         ``id_generic_units_per_sample`` (projected inverse dynamics of one closed
         ``(q, v, a)``: efforts and closure forces), ``id_generic_pipeline_units_per_sample``
         (IGM continuation + task motion + inverse dynamics, per sample of law 4),

@@ -73,9 +73,7 @@ class BatchPlan:
         self.placement = np.array([pm.frames[f].placement.homogeneous for f in frames])
         # the base (joint 0) has the identity placement: nothing to read
         self.read = tuple(j for j in self.joints if j > 0)
-        self.read_slot = np.array(
-            [i for i, j in enumerate(self.joints) if j > 0], dtype=np.intp
-        )
+        self.read_slot = np.array([i for i, j in enumerate(self.joints) if j > 0], dtype=np.intp)
         self.base_slot = tuple(i for i, j in enumerate(self.joints) if j == 0)
         mask = np.zeros((len(frames), model.nv))
         for i, j in enumerate(parents):
@@ -197,9 +195,9 @@ def _residual(
                 ang = _euler(fr.h[:, plan.ee, :3, :3])
             task[:, k] = ang[idx]
     task -= targets
-    rows = model.angle_rows
-    if rows.size:
-        task[:, rows] = np.remainder(task[:, rows] + np.pi, 2 * np.pi) - np.pi
+    angles = model.angle_rows
+    if angles.size:
+        task[:, angles] = np.remainder(task[:, angles] + np.pi, 2 * np.pi) - np.pi
     return out
 
 
@@ -272,8 +270,8 @@ def _steps(plan: BatchPlan, m: FloatArray, r: FloatArray) -> FloatArray:
                 dv[k], _ = lstsq(m[k], -r[k])
             return dv
     dv = np.empty((b, m.shape[2]))
-    for k in range(b):
-        dv[k], _ = lstsq(m[k], -r[k])
+    for i in range(b):
+        dv[i], _ = lstsq(m[i], -r[i])
     return dv
 
 

@@ -23,6 +23,7 @@ from rrs_pin.core.model import ChainModel, FloatArray
 from rrs_pin.core.task import frame_jacobian, task_error, task_jacobian
 
 __all__ = [
+    "STEP_LIMIT",
     "assemble",
     "close_loops",
     "closure_residual",
@@ -30,7 +31,6 @@ __all__ = [
     "continuation",
     "jacobian",
     "lstsq",
-    "STEP_LIMIT",
     "neutral",
     "newton",
     "rank_tolerance",
