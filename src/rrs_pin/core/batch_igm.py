@@ -81,7 +81,7 @@ class BatchPlan:
                 if sj > 0:
                     jm = pm.joints[sj]
                     mask[i, jm.idx_v : jm.idx_v + jm.nv] = 1.0
-        self.mask = mask[:, None, :]  # (nf, 1, nv)
+        self.mask_t = mask[:, None, :, None]  # (nf, 1, nv, 1): batch last
         self.six_d = tuple(
             (k, rows)
             for k, (c, rows) in enumerate(zip(model.spec.closures, model.rows, strict=True))
@@ -153,11 +153,6 @@ def _place(
     return _Frames(hj[:, plan.frame_joint] @ plan.placement, jw)
 
 
-_EPS = np.zeros((3, 3, 3))
-_EPS[0, 1, 2] = _EPS[1, 2, 0] = _EPS[2, 0, 1] = 1.0
-_EPS[0, 2, 1] = _EPS[2, 1, 0] = _EPS[1, 0, 2] = -1.0
-
-
 def _euler(rot: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Batched :func:`~rrs_pin.core.rotations.euler_xyz_from_matrix` (same formulas)."""
     beta = np.arctan2(rot[:, 0, 2], np.hypot(rot[:, 1, 2], rot[:, 2, 2]))
@@ -205,32 +200,38 @@ def _jacobian(model: ChainModel, plan: BatchPlan, fr: _Frames) -> FloatArray:
     """Closure Jacobian then task Jacobian (B, n_rows + n_c, nv), base axes."""
     b, nv = fr.jw.shape[0], model.nv
     nc = len(model.closure_frames)
-    # LOCAL_WORLD_ALIGNED: v_O + ω × p = v_O − [p]× ω on the columns that move each frame
-    skew = np.einsum("ijk,bfj->bfik", _EPS, fr.h[:, :, :3, 3])
-    w = fr.jw[:, None, 3:]
-    lin = (fr.jw[:, None, :3] - skew @ w) * plan.mask
+    # LOCAL_WORLD_ALIGNED: v_O + ω × p on the columns that move each frame, with the batch
+    # as the last (contiguous) axis: (frame, xyz, column, pose)
+    jt = np.ascontiguousarray(np.moveaxis(fr.jw, 0, -1))
+    pt = np.ascontiguousarray(np.moveaxis(fr.h[:, :, :3, 3], 0, -1))[:, :, None]
+    px, py, pz = pt[:, 0], pt[:, 1], pt[:, 2]
+    vx, vy, vz, wx, wy, wz = jt
+    lin = np.empty((pt.shape[0], 3, nv, b))
+    np.subtract(vx, py * wz - pz * wy, out=lin[:, 0])
+    np.subtract(vy, pz * wx - px * wz, out=lin[:, 1])
+    np.subtract(vz, px * wy - py * wx, out=lin[:, 2])
+    lin *= plan.mask_t
     out = np.zeros((b, plan.n_rows, nv))
     if model.all_3d:
-        out[:, : model.n_rows] = (lin[:, 0 : 2 * nc : 2] - lin[:, 1 : 2 * nc : 2]).reshape(
-            b, -1, nv
-        )
+        diff = (lin[0 : 2 * nc : 2] - lin[1 : 2 * nc : 2]).reshape(-1, nv, b)
+        out[:, : model.n_rows] = np.moveaxis(diff, -1, 0)
     else:
-        ang = w * plan.mask
         for k, rows in enumerate(model.rows):
-            out[:, rows.start : rows.start + 3] = lin[:, 2 * k] - lin[:, 2 * k + 1]
+            out[:, rows.start : rows.start + 3] = np.moveaxis(lin[2 * k] - lin[2 * k + 1], -1, 0)
         for k, rows in plan.six_d:
-            out[:, rows.start + 3 : rows.stop] = ang[:, 2 * k] - ang[:, 2 * k + 1]
+            dm = (plan.mask_t[2 * k] - plan.mask_t[2 * k + 1]) * jt[3:]
+            out[:, rows.start + 3 : rows.stop] = np.moveaxis(dm, -1, 0)
     task = out[:, model.n_rows :]
     rates = None
     for k, (kind, idx) in enumerate(model.coordinates):
         if kind == "joint":
             task[:, k, plan.joint_v[k]] = 1.0
         elif idx >= 3:
-            task[:, k] = lin[:, plan.ee, idx - 3]
+            task[:, k] = lin[plan.ee, idx - 3].T
         else:
             if rates is None:  # Euler-angle rates: E⁻¹ ω of the task frame
                 e_inv = _euler_rate_inverse(fr.h[:, plan.ee, :3, :3])
-                rates = e_inv @ (fr.jw[:, 3:] * plan.mask[plan.ee])
+                rates = e_inv @ np.moveaxis(jt[3:] * plan.mask_t[plan.ee], -1, 0)
             task[:, k] = rates[:, idx]
     return out
 
@@ -338,15 +339,16 @@ def newton_batch(
         go = ~done & np.isfinite(rn)
         if it == max_iter or not go.any():
             break
-        sub = _Frames(fr.h[go], fr.jw[go])
-        dv = _steps(plan, _jacobian(model, plan, sub), r[go])
+        every = bool(go.all())
+        sub = fr if every else _Frames(fr.h[go], fr.jw[go])
+        dv = _steps(plan, _jacobian(model, plan, sub), r if every else r[go])
         step = np.max(np.abs(dv), axis=1) if dv.shape[1] else np.zeros(dv.shape[0])
         ok = np.isfinite(step)
         big = ok & (step > STEP_LIMIT)
         dv[big] *= (STEP_LIMIT / step[big])[:, None]
         moving = active[go][ok]
-        for k, d in zip(moving, dv[ok], strict=True):
-            q[k] = pin.integrate(pm, q[k], d)
+        integrate = pin.integrate
+        q[moving] = [integrate(pm, a, d) for a, d in zip(q[moving], dv[ok], strict=True)]
         active = moving
     return BatchSolve(q, res, iters, conv)
 
@@ -455,7 +457,7 @@ def solve_grid(
         wrap: wrap converged solutions into the joint limits (the scalar IGM's
             ``check_limits=False`` result); neighbours start from the wrapped ones.
         skip_nonfinite: leave non-finite poses unsolved (not converged, NaN).
-        stride: coarsest stride (a power of two; default up to 32, at most half the
+        stride: coarsest stride (a power of two; default up to 64, at most half the
             shortest axis); 1: every point by waves.
     """
     xx = np.asarray(xs, dtype=float)
@@ -468,7 +470,7 @@ def solve_grid(
     if not n:
         return grid.out
     finite = np.all(np.isfinite(flat), axis=1) if skip_nonfinite else np.ones(n, dtype=bool)
-    big = _stride(shape, 32) if stride is None else max(1, int(stride))
+    big = _stride(shape, 64) if stride is None else max(1, int(stride))
     index = np.indices(shape).reshape(len(shape), -1)
     strides = np.array([int(np.prod(shape[a + 1 :], dtype=int)) for a in range(len(shape))])
     coarse = np.flatnonzero(np.all(index % big == 0, axis=0))
