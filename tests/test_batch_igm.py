@@ -121,7 +121,9 @@ def _assert_same(sol: IgmSolution, ref: IgmSolution) -> None:
     np.testing.assert_array_equal(sol.valid_ideal, ref.valid_ideal)
     np.testing.assert_allclose(sol.q, ref.q, atol=TOL, rtol=0.0)
     np.testing.assert_allclose(sol.configuration, ref.configuration, atol=TOL, rtol=0.0)
-    np.testing.assert_allclose(sol.sphere_angle, ref.sphere_angle, atol=TOL, rtol=0.0)
+    # acos is ill-conditioned at 0 (a CAD cone is centred at home): compare the cosines
+    np.testing.assert_allclose(np.cos(sol.sphere_angle), np.cos(ref.sphere_angle), atol=TOL)
+    np.testing.assert_allclose(sol.sphere_angle, ref.sphere_angle, atol=1e-7, rtol=0.0)
 
 
 @pytest.mark.parametrize("name", [*MODELS, "fourbar"])

@@ -53,6 +53,33 @@ class BatchSolve(NamedTuple):
     converged: BoolArray  # (N,)
 
 
+_UNIT_BLOCKS = {  # (offset in the joint's q, length) of its unit-norm block
+    "JointModelFreeFlyer": (3, 4),
+    "JointModelSpherical": (0, 4),
+    "JointModelPlanar": (2, 2),
+    "JointModelRUBX": (0, 2),
+    "JointModelRUBY": (0, 2),
+    "JointModelRUBZ": (0, 2),
+    "JointModelRevoluteUnboundedUnaligned": (0, 2),
+}
+MIDPOINT_SPREAD = 0.5
+"""Largest coordinate difference [rad, m, -] between two solved neighbours whose midpoint
+starts the point between them (farther apart: the point starts from the one before it)."""
+
+
+def midpoints(model: ChainModel, plan: BatchPlan, qa: FloatArray, qb: FloatArray) -> FloatArray:
+    """Configurations halfway between ``qa`` and ``qb`` (N, nq): the average, its unit
+    blocks normalised (``pin.interpolate`` at 0.5 for joints of other types)."""
+    if not plan.averageable:
+        pm = model.pinocchio
+        return np.array([pin.interpolate(pm, a, b, 0.5) for a, b in zip(qa, qb, strict=True)])
+    mid = 0.5 * (qa + qb)
+    for start, length in plan.unit_blocks:
+        block = mid[:, start : start + length]
+        block /= np.linalg.norm(block, axis=1, keepdims=True)
+    return mid
+
+
 class BatchPlan:
     """What a batched evaluation reads of a model: the joints whose placements it needs, the
     frames' fixed placements on them and the velocity columns that move each frame.
@@ -87,6 +114,18 @@ class BatchPlan:
             for k, (c, rows) in enumerate(zip(model.spec.closures, model.rows, strict=True))
             if c.kind == "6d"
         )
+        # configuration blocks that are unit vectors (quaternions, unit complex numbers):
+        # the midpoint of two configurations averages, then normalises these
+        self.unit_blocks: list[tuple[int, int]] = []
+        self.averageable = True
+        for jm in list(pm.joints)[1:]:
+            if jm.nq == jm.nv:
+                continue
+            block = _UNIT_BLOCKS.get(jm.shortname())
+            if block is None:
+                self.averageable = False
+            else:
+                self.unit_blocks.append((jm.idx_q + block[0], block[1]))
         self.n_rows = model.n_rows + model.n_coordinates
         self.square = self.n_rows == model.nv
         self.joint_q = {
@@ -387,10 +426,11 @@ class _Grid:
             np.zeros(n, dtype=bool),
         )
 
-    def solve(self, idx: IntArray, src: IntArray) -> None:
+    def solve(self, idx: IntArray, src: IntArray, other: IntArray | None = None) -> None:
         """Solve the points ``idx``, each from the solution of ``src`` (−1: the start
-        configuration); a point that fails from anything but the fallback is retried from
-        the fallback."""
+        configuration), or from the midpoint of the solutions of ``src`` and ``other`` where
+        ``other`` ≥ 0 and the two are within :data:`MIDPOINT_SPREAD`; a point that fails from
+        anything but the fallback is retried from the fallback."""
         if not idx.size:
             return
         model, out = self.model, self.out
@@ -398,6 +438,12 @@ class _Grid:
         starts = np.empty((idx.size, model.nq))
         starts[own] = out.q[src[own]]
         starts[~own] = self.start
+        if other is not None and np.any(other >= 0):
+            pair = np.flatnonzero(other >= 0)
+            qa, qb = out.q[src[pair]], out.q[other[pair]]
+            near = np.max(np.abs(qa - qb), axis=1) <= MIDPOINT_SPREAD
+            plan = plan_of(model, self.data)
+            starts[pair[near]] = midpoints(model, plan, qa[near], qb[near])
         sol = newton_batch(model, self.data, starts, self.flat[idx], self.tol, self.max_iter)
         retry = np.flatnonzero(~sol.converged & (own | (not self.start_is_fallback)))
         if retry.size:
@@ -489,7 +535,9 @@ def solve_grid(
             use_after = (src < 0) & ok_after
             use_after[use_after] = grid.out.converged[after[use_after]]
             src[use_after] = after[use_after]
-            grid.solve(idx, src)
+            both = (src == before) & ok_after
+            both[both] = grid.out.converged[after[both]]
+            grid.solve(idx, src, np.where(both, after, -1))
         s //= 2
     return grid.out
 
