@@ -165,16 +165,15 @@ def _place(
     ``jacobians``) per pose, then numpy."""
     pm, d = model.pinocchio, data.data
     b = qs.shape[0]
-    # views into the Pinocchio data, refreshed by every computeJointJacobians
-    jac, placed = d.J, [d.oMi[j] for j in plan.read]
+    # views into the Pinocchio data, refreshed by every forward kinematics
+    placed = [d.oMi[j] for j in plan.read]
     jl: list[FloatArray] = []
     hl: list[FloatArray] = []
     keep_j, keep_h = jl.append, hl.append
     if jacobians:
         cjj = pin.computeJointJacobians
         for q in qs:
-            cjj(pm, d, q)
-            keep_j(jac.copy())
+            keep_j(cjj(pm, d, q))  # a copy of data.J
             for m in placed:
                 keep_h(m.homogeneous)
     else:
@@ -351,7 +350,7 @@ def newton_batch(
     q = np.array(q0, dtype=float).reshape(-1, model.nq)
     tg = np.asarray(targets, dtype=float).reshape(q.shape[0], model.n_coordinates)
     b = q.shape[0]
-    if b == 1:  # one pose: the scalar Newton is the same algorithm with less overhead
+    if b == 1:  # one pose: the scalar Newton, the same algorithm with less overhead
         one = newton(model, data, q[0], None, tol, max_iter, False, target=tg[0])
         return BatchSolve(
             one.q[None].copy(),
