@@ -227,9 +227,22 @@ def test_singular_or_non_square_steps_take_the_rank_revealing_least_squares() ->
     m[1, :, 3] = 0.0  # exactly singular
     m[2, 5] = 1e-12 * m[2, 4] + m[2, 4]  # numerically singular
     r = rng.standard_normal((4, 12))
-    dv = _steps(plan, m, r)
+    dv, _ = _steps(plan, m, r)  # one exactly singular matrix: every pose by lstsq
     for k in range(4):
         np.testing.assert_allclose(dv[k], lstsq(m[k], -r[k])[0], atol=1e-9, rtol=1e-9)
+    m, r = m[[0, 2, 3]], r[[0, 2, 3]]
+    dv, s_low = _steps(plan, m, r)
+    for k in range(3):
+        np.testing.assert_allclose(dv[k], lstsq(m[k], -r[k])[0], atol=1e-9, rtol=1e-9)
+    s_true = np.linalg.svd(m, compute_uv=False)[:, -1]
+    assert np.all(s_low <= s_true) and s_low[1] == 0.0 and s_low[0] > 0.0 and s_low[2] > 0.0
+    # the next step of the same poses: certified from the previous matrices (Weyl)
+    m_next = m + 1e-6 * rng.standard_normal(m.shape)
+    dv, s_next = _steps(plan, m_next, r, m, s_low)
+    for k in range(3):
+        np.testing.assert_allclose(dv[k], lstsq(m_next[k], -r[k])[0], atol=1e-9, rtol=1e-9)
+    assert np.all(s_next <= np.linalg.svd(m_next, compute_uv=False)[:, -1])
+    assert 0.0 < s_next[0] < s_low[0]  # Weyl's bound, not a new inverse
 
 
 def test_limits_broadcast_over_configurations() -> None:

@@ -290,28 +290,55 @@ def _euler_rate_inverse(rot: FloatArray) -> FloatArray:
     return out
 
 
-def _steps(plan: BatchPlan, m: FloatArray, r: FloatArray) -> FloatArray:
-    """Minimum-norm least-squares steps ``m dv = −r`` (B, nv), as :func:`lstsq` gives them."""
+def _steps(
+    plan: BatchPlan,
+    m: FloatArray,
+    r: FloatArray,
+    m_prev: FloatArray | None = None,
+    s_prev: FloatArray | None = None,
+) -> tuple[FloatArray, FloatArray]:
+    """Minimum-norm least-squares steps ``m dv = −r`` (B, nv), as :func:`lstsq` gives them,
+    and a certified lower bound of each ``m``'s smallest singular value (0: none).
+
+    A square ``m`` whose smallest singular value is certainly above the rank tolerance has
+    the inverse's step: certified by Weyl's inequality from the previous matrix of the same
+    pose (``s_min(m) ≥ s_prev − ‖m − m_prev‖_F``, then one batched solve), else by a batched
+    inverse (``s_min ≥ 1/‖m⁻¹‖_F``). Any other pose takes :func:`lstsq`.
+    """
     b = m.shape[0]
+    s_low = np.zeros(b)
+    dv = np.empty((b, m.shape[2]))
+    slow = np.arange(b)
     if plan.square and b:
         with np.errstate(all="ignore"):
+            need = SINGULAR_RCOND * np.maximum(1.0, np.sqrt(np.sum(m * m, axis=(1, 2))))
+            known = np.zeros(b, dtype=bool)
+            if m_prev is not None and s_prev is not None:
+                d = m - m_prev
+                bound = s_prev - np.sqrt(np.sum(d * d, axis=(1, 2)))
+                known = bound > need
+                s_low[known] = bound[known]
+            if known.all():
+                dv[:] = -np.linalg.solve(m, r[:, :, None])[:, :, 0]
+                return dv, s_low
+            if known.any():
+                dv[known] = -np.linalg.solve(m[known], r[known][:, :, None])[:, :, 0]
+            rest = np.flatnonzero(~known)
             try:
-                inv = np.linalg.inv(m)
+                inv = np.linalg.inv(m[rest])
             except np.linalg.LinAlgError:
                 inv = None
-        if inv is not None:
-            with np.errstate(all="ignore"):
+            if inv is not None:
                 s_min = 1.0 / np.sqrt(np.sum(inv * inv, axis=(1, 2)))
-                s_max = np.sqrt(np.sum(m * m, axis=(1, 2)))
-                fast = s_min > SINGULAR_RCOND * np.maximum(1.0, s_max)
-            dv = -np.matmul(inv, r[:, :, None])[:, :, 0]
-            for k in np.flatnonzero(~fast):
-                dv[k], _ = lstsq(m[k], -r[k])
-            return dv
-    dv = np.empty((b, m.shape[2]))
-    for i in range(b):
+                fast = s_min > need[rest]
+                dv[rest[fast]] = -np.matmul(inv[fast], r[rest[fast]][:, :, None])[:, :, 0]
+                s_low[rest[fast]] = s_min[fast]
+                slow = rest[~fast]
+            else:
+                slow = rest
+    for i in slow:
         dv[i], _ = lstsq(m[i], -r[i])
-    return dv
+    return dv, s_low
 
 
 def cone_angles_batch(model: ChainModel, data: ClosedChainData, qs: FloatArray) -> FloatArray:
@@ -359,6 +386,8 @@ def newton_batch(
             np.array([one.converged]),
         )
     plan = plan_of(model, data)
+    m_last = np.zeros((b, plan.n_rows, model.nv))  # each pose's last Jacobian and its
+    s_last = np.zeros(b)  # certified smallest singular value (0: none)
     res = np.full(b, math.inf)
     iters = np.zeros(b, dtype=int)
     conv = np.zeros(b, dtype=bool)
@@ -379,12 +408,22 @@ def newton_batch(
             break
         every = bool(go.all())
         sub = fr if every else _Frames(fr.h[go], fr.jw[go])
-        dv = _steps(plan, _jacobian(model, plan, sub), r if every else r[go])
+        stepping = active[go]
+        jac = _jacobian(model, plan, sub)
+        first = it == 0
+        dv, s_low = _steps(
+            plan,
+            jac,
+            r if every else r[go],
+            None if first else m_last[stepping],
+            None if first else s_last[stepping],
+        )
+        m_last[stepping], s_last[stepping] = jac, s_low
         step = np.max(np.abs(dv), axis=1) if dv.shape[1] else np.zeros(dv.shape[0])
         ok = np.isfinite(step)
         big = ok & (step > STEP_LIMIT)
         dv[big] *= (STEP_LIMIT / step[big])[:, None]
-        moving = active[go][ok]
+        moving = stepping[ok]
         integrate = pin.integrate
         q[moving] = [integrate(pm, a, d) for a, d in zip(q[moving], dv[ok], strict=True)]
         active = moving
