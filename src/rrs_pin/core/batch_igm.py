@@ -1,26 +1,26 @@
 """The IGM of many poses at once: the Newton of :func:`rrs_pin.core.closure.newton` run in
-lockstep over a batch, and the schedules that warm-start a path or a grid.
+lockstep over a batch, and the schedule that warm-starts a path or a grid.
 
 Per pose and per iteration only Pinocchio's ``computeJointJacobians`` (which also places the
-joints), one copy of ``data.J`` and the placements of the few joints that carry a closure or
-the task frame are read; everything else is numpy over the whole batch: the frame placements,
-the closure and task residuals, the LOCAL_WORLD_ALIGNED frame Jacobians (``v_O + ω × p`` of
-the world-frame joint Jacobians), the Euler-rate map and one batched inverse for the steps.
+joints; it returns a copy of ``data.J``) and the placements of the few joints that carry a
+closure or the task frame are read; everything else is numpy over the whole batch: the frame
+placements, the closure and task residuals, the LOCAL_WORLD_ALIGNED frame Jacobians
+(``v_O + ω × p`` of the world-frame joint Jacobians), the Euler-rate map and the steps.
 
 Each pose follows the scalar algorithm step for step (same residual, same step rule, same
 limit of 0.3 per coordinate, same stopping tests), so a pose solved in a batch lands where the
-scalar :func:`~rrs_pin.core.closure.newton` lands from the same start, to rounding. The batched
-inverse stands in for the rank-revealing least squares only where it provably gives the same
+scalar :func:`~rrs_pin.core.closure.newton` lands from the same start, to rounding. A batched
+solve stands in for the rank-revealing least squares only where it provably gives the same
 step: a square system whose smallest singular value is certainly above the rank tolerance
-(``1/‖M⁻¹‖_F > 1e-9 max(1, ‖M‖_F)``); any other pose takes :func:`~rrs_pin.core.closure.lstsq`.
+(``1/‖M⁻¹‖_F``, or Weyl's bound from the pose's previous Jacobian, above
+``1e-9 max(1, ‖M‖_F)``); any other pose takes :func:`~rrs_pin.core.closure.lstsq`.
 
-Schedules (:func:`solve_path`, :func:`solve_grid`): along a path each sample starts from the
-solution of the previous one; the path is cut into chunks whose first samples are solved in
-sequence (each from the previous chunk's first), then the chunks advance side by side, one
-batch per step. Over a grid the points are solved by waves of growing index distance from the
-point nearest the start pose, each point from an already solved neighbour of the previous wave.
-A pose that fails from its neighbour is retried from the fallback configuration (home), as the
-scalar path does.
+The schedule (:func:`solve_grid`; a path is a grid of one axis) solves a coarse subgrid first
+(every 64th sample of a path in sequence, each from the previous one; the coarse points of a
+grid by waves from the point nearest the start pose), then halves the stride down to 1, one
+axis after the other: every new point lies between two solved neighbours and all the points
+of a level are one batch. A pose that fails from its neighbours is retried from the fallback
+configuration (home), as the scalar path does.
 """
 
 from __future__ import annotations
