@@ -169,7 +169,7 @@ def test_lockstep_newton_is_the_scalar_newton_pose_by_pose(name: str) -> None:
         assert sol.converged[k] == ref.converged
         assert sol.iterations[k] == ref.iterations
         if ref.converged:
-            np.testing.assert_allclose(sol.q[k], ref.q, atol=1e-12, rtol=0.0)
+            np.testing.assert_allclose(sol.q[k], ref.q, atol=TOL, rtol=0.0)
     assert sol.converged.any() and not sol.converged.all()
 
 

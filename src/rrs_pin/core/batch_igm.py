@@ -9,7 +9,11 @@ placements, the closure and task residuals, the LOCAL_WORLD_ALIGNED frame Jacobi
 
 Each pose follows the scalar algorithm step for step (same residual, same step rule, same
 limit of 0.3 per coordinate, same stopping tests), so a pose solved in a batch lands where the
-scalar :func:`~rrs_pin.core.closure.newton` lands from the same start, to rounding. A batched
+scalar :func:`~rrs_pin.core.closure.newton` lands from the same start (same convergence, same
+iterations), then takes one more step: this polish brings the error from the tolerance down to
+rounding, so that a solution no longer depends on the start it came from (finite differences
+of neighbouring solutions, as the stiffness takes, would otherwise see the tolerance divided
+by their step). A batched
 solve stands in for the rank-revealing least squares only where it provably gives the same
 step: a square system whose smallest singular value is certainly above the rank tolerance
 (``1/‖M⁻¹‖_F``, or Weyl's bound from the pose's previous Jacobian, above
@@ -368,7 +372,8 @@ def newton_batch(
     tol: float = 1e-12,
     max_iter: int = 60,
 ) -> BatchSolve:
-    """:func:`~rrs_pin.core.closure.newton` with a task target, for B poses in lockstep.
+    """:func:`~rrs_pin.core.closure.newton` with a task target, for B poses in lockstep,
+    plus one polishing step of each converged pose (its residual is the one before it).
 
     Args:
         q0: starts (B, nq); targets: main coordinates (B, n_c).
@@ -377,15 +382,19 @@ def newton_batch(
     q = np.array(q0, dtype=float).reshape(-1, model.nq)
     tg = np.asarray(targets, dtype=float).reshape(q.shape[0], model.n_coordinates)
     b = q.shape[0]
+    plan = plan_of(model, data)
     if b == 1:  # one pose: the scalar Newton, the same algorithm with less overhead
         one = newton(model, data, q[0], None, tol, max_iter, False, target=tg[0])
+        q1 = one.q[None].copy()
+        if one.converged:
+            fr = _place(model, data, plan, q1)
+            r = _residual(model, plan, fr, q1, tg)
+            dv, _ = _steps(plan, _jacobian(model, plan, fr), r)
+            if np.all(np.isfinite(dv)) and np.max(np.abs(dv), initial=0.0) <= STEP_LIMIT:
+                q1[0] = pin.integrate(pm, q1[0], dv[0])
         return BatchSolve(
-            one.q[None].copy(),
-            np.array([one.residual]),
-            np.array([one.iterations]),
-            np.array([one.converged]),
+            q1, np.array([one.residual]), np.array([one.iterations]), np.array([one.converged])
         )
-    plan = plan_of(model, data)
     m_last = np.zeros((b, plan.n_rows, model.nv))  # each pose's last Jacobian and its
     s_last = np.zeros(b)  # certified smallest singular value (0: none)
     res = np.full(b, math.inf)
@@ -404,17 +413,22 @@ def newton_batch(
         done = rn <= tol
         conv[active[done]] = True
         go = ~done & np.isfinite(rn)
-        if it == max_iter or not go.any():
+        if it == max_iter:
+            go[:] = False
+        # the converged poses take one more (polishing) step: their error falls from the
+        # tolerance to rounding, whichever start they came from
+        take = go | done
+        if not take.any():
             break
-        every = bool(go.all())
-        sub = fr if every else _Frames(fr.h[go], fr.jw[go])
-        stepping = active[go]
+        every = bool(take.all())
+        sub = fr if every else _Frames(fr.h[take], fr.jw[take])
+        stepping = active[take]
         jac = _jacobian(model, plan, sub)
         first = it == 0
         dv, s_low = _steps(
             plan,
             jac,
-            r if every else r[go],
+            r if every else r[take],
             None if first else m_last[stepping],
             None if first else s_last[stepping],
         )
@@ -422,11 +436,13 @@ def newton_batch(
         step = np.max(np.abs(dv), axis=1) if dv.shape[1] else np.zeros(dv.shape[0])
         ok = np.isfinite(step)
         big = ok & (step > STEP_LIMIT)
+        polish = done[take]
+        ok &= ~(polish & big)  # a polishing step is never a large one
         dv[big] *= (STEP_LIMIT / step[big])[:, None]
         moving = stepping[ok]
         integrate = pin.integrate
         q[moving] = [integrate(pm, a, d) for a, d in zip(q[moving], dv[ok], strict=True)]
-        active = moving
+        active = stepping[ok & ~polish]
     return BatchSolve(q, res, iters, conv)
 
 
