@@ -90,7 +90,7 @@ def igm_batch(
 
     The poses are solved together (:mod:`rrs_pin.core.batch_igm`: the scalar Newton in
     lockstep, one batched linear solve per step), each to the solution the scalar Newton
-    reaches from the same start.
+    reaches from the same start, polished by one more step (to rounding).
 
     Args:
         xs: poses (N, n_c); with ``warm_start``, a grid of poses (S₁, …, S_d, n_c) is
