@@ -287,6 +287,19 @@ FIGURES = [
         rel=9.0,
     ),
     Figure(
+        "generic IGM rates",
+        r"\| ([\d.]+)e4, ([\d.]+)e4 and ([\d.]+)e4 poses/s in one run",
+        lambda: [
+            _bench_core(key)()[0] / 1e4
+            for key in (
+                "igm_generic_poses_per_s",
+                "igm_generic_path_poses_per_s",
+                "igm_generic_grid_poses_per_s",
+            )
+        ],
+        rel=9.0,
+    ),
+    Figure(
         "constrained rhs units",
         r"on the design's full URDF, rods with mass\) \| ([\d.]+) units",
         _bench_core("forward_rhs_units_constrained"),
