@@ -290,3 +290,29 @@ def test_six_d_closures_and_idle_freedoms_gepetto_like(tmp_path, which: str) -> 
     np.testing.assert_array_equal(sol.converged, ok_ref)
     assert ok_ref.sum() >= 5
     np.testing.assert_allclose(sol.q[ok_ref], q_ref[ok_ref], atol=TOL, rtol=0.0)
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_flags_of_the_batched_solutions_are_those_of_the_scalar_ones(name: str) -> None:
+    """Working mode, assembly mode, near-singularity, limit and cone margins."""
+    mech = ChainMechanism(_chain(name))
+    chain, data = mech.chain, mech.chain.create_data()
+    x = _grid(mech.home(), SPAN[name])
+    flat = x.reshape(-1, mech.n_coordinates)
+    qs = mech.igm(x).configuration.reshape(-1, chain.model.nq)
+    ref = _scalar_igm(mech, x).configuration.reshape(-1, chain.model.nq)
+    closed = np.all(np.isfinite(ref), axis=1)
+    np.testing.assert_array_equal(np.all(np.isfinite(qs), axis=1), closed)
+    for k in np.flatnonzero(closed):
+        got, want = chain.flags(data, qs[k]), chain.flags(data, ref[k])
+        for field in ("sign_det_A", "sign_det_B", "home_assembly", "home_working_mode"):
+            assert getattr(got, field) == getattr(want, field), (k, field)
+        assert got.near_singularity == want.near_singularity
+        # (the limiting joint's name is not compared: symmetric legs tie to rounding)
+        for field in ("rcond_passive", "rcond_A", "rcond_B", "joint_limit_margin", "cone_margin"):
+            assert getattr(got, field) == pytest.approx(getattr(want, field), rel=1e-7, abs=1e-9)
+    sample = mech.flags(flat)
+    want = mech._flags_of(data, ref, closed)
+    np.testing.assert_array_equal(sample.flagged, want.flagged)
+    np.testing.assert_allclose(sample.cond_A, want.cond_A, rtol=1e-7)
+    np.testing.assert_allclose(sample.joint_limit_margin, want.joint_limit_margin, atol=TOL)
