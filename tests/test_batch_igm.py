@@ -19,8 +19,8 @@ from rrs_pin.core.batch_igm import (
     cone_angles_batch,
     newton_batch,
     plan_of,
-    solve_grid,
 )
+from rrs_pin.core.batch_schedule import solve_grid
 from rrs_pin.core.chain import ClosedChainModel
 from rrs_pin.core.closure import jacobian, lstsq, newton, residual, update
 from rrs_pin.core.limits import cone_angles, inside_joint_limits, wrap_to_limits

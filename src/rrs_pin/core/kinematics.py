@@ -17,7 +17,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from rrs_pin.core.batch_igm import newton_batch, solve_grid
+from rrs_pin.core.batch_igm import newton_batch
+from rrs_pin.core.batch_schedule import solve_grid
 from rrs_pin.core.closure import close_loops, continuation, jacobian, lstsq, newton, update
 from rrs_pin.core.conditioning import reciprocal_condition, singular
 from rrs_pin.core.data import ClosedChainData, ClosureResult

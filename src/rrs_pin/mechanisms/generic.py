@@ -105,7 +105,7 @@ class ChainMechanism(Mechanism):
             shape: the poses' grid shape (``N`` points in all); poses of two or more
                 dimensions are solved as a grid, others as a path from the first sample.
         """
-        from rrs_pin.core.batch_igm import solve_grid
+        from rrs_pin.core.batch_schedule import solve_grid
         from rrs_pin.core.limits import inside_joint_limits
 
         chain = self.chain
