@@ -32,6 +32,7 @@ from rrs_pin.core.model import ChainModel, FloatArray
 from rrs_pin.core.task import frame_jacobian, task_error, task_jacobian
 
 __all__ = [
+    "STEP_LIMIT",
     "assemble",
     "close_loops",
     "closure_residual",
@@ -48,6 +49,9 @@ __all__ = [
 ]
 
 _RANK_RTOL = SINGULAR_RCOND  # one rule (core/conditioning.py): rank tolerance = singular limit
+
+STEP_LIMIT = 0.3
+"""Largest Newton step per velocity coordinate [rad or m] (the step is scaled down to it)."""
 
 
 def rank_tolerance(s: FloatArray) -> float:
@@ -266,8 +270,8 @@ def newton(
         step = float(np.max(np.abs(dv))) if dv.size else 0.0
         if not math.isfinite(step):
             break
-        if step > 0.3:
-            dv *= 0.3 / step
+        if step > STEP_LIMIT:
+            dv *= STEP_LIMIT / step
         q = pin.integrate(model.pinocchio, q, dv)
     if raise_on_failure:
         raise ClosureNotConverged(res, it, f"closed chain {model.source}")
