@@ -866,6 +866,10 @@ CHECKED = {
         "not_checked_here": ["3.6e-10", "238", "1e-10", "0.03", "0.37", "8", "34"]
         # the windy sizing's margin: tests/test_guides.py::test_tracker_designer_guide runs it
         + ["+0.058"],
+        # the CAD robot's sun-year sizing: one run of 5 min (too long for the suite; the CAD
+        # sizing itself is tested on short duties in tests/test_sizing_any_mechanism.py), its
+        # time and the closed forms' beside it (200: the catalogue entry servo-200W)
+        "unchecked": "45 +0.726 2 4024 15317 5 20 3 15 11.7 +0.623 200".split(),
     },
     "Quick start": {
         "unchecked": ["54", "44", "5"],  # the reproduction's time in one run: a timing
