@@ -179,3 +179,32 @@ def test_projection_of_the_double_pendulum_with_a_locked_joint():
     full = pin.rnea(model, model.createData(), q, v, a)
     assert tau[0] == pytest.approx(full[0], abs=1e-12)
     assert lam[0] == pytest.approx(full[1], abs=1e-12)
+
+
+@pytest.mark.parametrize("variant", ["paper", "full"])
+def test_shared_chain_under_other_loads_is_the_chain_built_for_them(variant):
+    """A design that differs from a shared one only in gravity and friction reuses its tree:
+    the chain is the one built from scratch (same tree, loop file, home, dynamics)."""
+    from rrs_pin.mechanisms.rrs.friction import with_default_epsilon
+    from rrs_pin.mechanisms.rrs.model import shared_chain
+
+    base = D.replace(L=0.41, r=0.16)
+    loaded = with_default_epsilon(base.replace(gravity=(1.5, -4.0, -8.5)), 3e-4)
+    got = shared_chain(loaded, variant)
+    ref = RrsChainModel(loaded, variant)
+    assert got is not shared_chain(base, variant) and got.design == loaded
+    assert shared_chain(base, variant).design == base  # the tree it came from is unchanged
+    np.testing.assert_array_equal(shared_chain(base, variant).model.gravity.linear, D.gravity)
+    np.testing.assert_array_equal(got.model.gravity.linear, loaded.gravity)
+    assert got.spec == ref.spec and got.urdf == ref.urdf
+    np.testing.assert_array_equal(got.home(), ref.home())
+    np.testing.assert_array_equal(got.chain_model.q_home, ref.chain_model.q_home)
+    np.testing.assert_array_equal(got.chain_model.gravity, ref.chain_model.gravity)
+    assert got.chain_model.friction == ref.chain_model.friction
+    rng = np.random.default_rng(3)
+    d_got, d_ref = got.model.createData(), ref.model.createData()
+    for q in _random_configurations(3, 11):
+        v, a = rng.normal(size=12), rng.normal(size=12)
+        np.testing.assert_array_equal(
+            pin.rnea(got.model, d_got, q, v, a), pin.rnea(ref.model, d_ref, q, v, a)
+        )

@@ -32,6 +32,7 @@ __all__ = [
     "guiding_points",
     "igm",
     "igm_array",
+    "igm_valid",
     "leg_frames",
     "leg_modes",
     "platform_points",
@@ -302,6 +303,68 @@ def igm_array(
         within = within_joint_limits(q, design.q_min, design.q_max)
         in_cone = sphere_angle <= design.theta0
     return IGMResult(q, u, x, y, gamma, sphere_angle, disc, reachable, within, in_cone)
+
+
+def igm_valid(
+    design: Design, alpha: ArrayLike, beta: ArrayLike, z: ArrayLike, ideal: bool = False
+) -> NDArray[np.bool_]:
+    """``igm_array(design, alpha, beta, z).valid(ideal)`` (default mode, XYZ angles) with only
+    what the validity needs, written out per matrix element: the same formulas in fewer numpy
+    calls, for the searches that test a few poses many times (radial bisections, spline
+    checks). The two agree except on poses within rounding of a boundary (a test compares
+    them).
+
+    Args:
+        design: the mechanism.
+        alpha, beta, z: main coordinates [rad, rad, m]; broadcast together to shape S.
+        ideal: skip the spherical-joint cone test.
+
+    Returns:
+        Pose validity, shape S.
+    """
+    a, b, zz = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (alpha, beta, z)))
+    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
+    # secondary coordinates (as secondary_coordinates, XYZ)
+    f, g = -sa * sb, ca + cb
+    n = np.hypot(f, g)
+    cg, sg = g / n, f / n
+    r = design.r
+    x = 0.5 * r * ((cb - ca) * cg + sa * sb * sg)
+    y = -r * (sa * sb * cg + ca * sg)
+    # columns 0 and 1 of R = Rx(α) Ry(β) Rz(γ)
+    r00, r01 = cb * cg, -cb * sg
+    r10, r11 = sa * sb * cg + ca * sg, ca * cg - sa * sb * sg
+    r20, r21 = sa * sg - ca * sb * cg, ca * sb * sg + sa * cg
+    d = np.asarray(design.delta, dtype=float)
+    cd, sd = np.cos(d), np.sin(d)
+    # A_i = P + r R (cos δ_i, sin δ_i, 0) (delta_p = delta), legs on the last axis
+    ax = x[..., None] + r * (r00[..., None] * cd + r01[..., None] * sd)
+    ay = y[..., None] + r * (r10[..., None] * cd + r11[..., None] * sd)
+    zi = zz[..., None] + r * (r20[..., None] * cd + r21[..., None] * sd)
+    rho = ax * cd + ay * sd
+    big_l = design.L
+    dr = rho - design.R
+    qa = 2.0 * big_l * dr
+    qb = -2.0 * big_l * zi
+    qc = design.l**2 - big_l**2 - dr**2 - zi**2
+    n2 = qa**2 + qb**2
+    ok = n2 - qc**2 >= 0.0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        psi = np.arccos(np.where(ok, np.clip(qc / np.sqrt(n2), -1.0, 1.0), np.nan))
+        q = wrap_angle(np.arctan2(qb, qa) - psi)
+        ok &= within_joint_limits(q, design.q_min, design.q_max)
+        if not ideal:
+            cq, sq = np.cos(q), np.sin(q)
+            u = np.arctan2(zi - big_l * sq, design.R - big_l * cq - rho)
+            c0, s0 = math.cos(design.u0), math.sin(design.u0)
+            # [R] e_i(u0) with e_i(u) = (cos δ cos u, sin δ cos u, −sin u); R's last column
+            r02, r12, r22 = sb, -sa * cb, ca * cb
+            ex = c0 * (r00[..., None] * cd + r01[..., None] * sd) - s0 * r02[..., None]
+            ey = c0 * (r10[..., None] * cd + r11[..., None] * sd) - s0 * r12[..., None]
+            ez = c0 * (r20[..., None] * cd + r21[..., None] * sd) - s0 * r22[..., None]
+            cos_t = np.cos(u) * (cd * ex + sd * ey) - np.sin(u) * ez
+            ok &= np.arccos(np.clip(cos_t, -1.0, 1.0)) <= design.theta0
+    return np.asarray(np.all(ok, axis=-1))
 
 
 class IGMSolution(NamedTuple):

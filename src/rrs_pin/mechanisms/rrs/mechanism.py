@@ -36,6 +36,7 @@ from rrs_pin.mechanisms.rrs.geometry import (
     dgm_array,
     dgm_solutions,
     igm_array,
+    igm_valid,
     platform_pose,
     rotation_matrix,
 )
@@ -144,7 +145,7 @@ class RrsMechanism(ChainMechanism, FamilyMethods):
         """SPEC §4 validity: every leg closes within the crank limits (and the cone unless
         ``ideal``)."""
         _, a, b, z = self._split(x)
-        return np.asarray(igm_array(self.design, a, b, z).valid(ideal=ideal), dtype=bool)
+        return igm_valid(self.design, a, b, z, ideal)
 
     def dgm(self, q: ArrayLike) -> DgmSolution:
         """Eq. (8-9), the home assembly mode by continuation."""

@@ -14,6 +14,8 @@ quaternion (x, y, z, w)]`` with ``k_i = u_i − q_i`` the knee angle; velocity
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import functools
 from typing import NamedTuple
 
@@ -23,7 +25,8 @@ from numpy.typing import ArrayLike
 
 from rrs_pin.core.chain import ClosedChainModel
 from rrs_pin.core.closed_chain import ClosedChainData, FloatArray
-from rrs_pin.mechanisms.rrs.design import Design
+from rrs_pin.core.model import readonly
+from rrs_pin.mechanisms.rrs.design import Design, Friction
 from rrs_pin.mechanisms.rrs.geometry import Mode, euler_from_matrix, igm, platform_pose, wrap_angle
 from rrs_pin.mechanisms.rrs.kinematics import euler_rate_matrix, inv3
 from rrs_pin.mechanisms.rrs.urdf import Variant, loop_spec, urdf_string
@@ -94,6 +97,28 @@ class RrsChainModel(ClosedChainModel):
         """The chain of a design: a thin wrapper over
         ``from_urdf(urdf_string(design, variant), loop_spec(design))``."""
         return cls(design, variant)
+
+    def _under_loads(self, design: Design) -> RrsChainModel:
+        """This chain for ``design``, which differs from :attr:`design` only in its gravity
+        and friction: a copy of the Pinocchio tree with the gravity of ``design`` and the loop
+        file of ``design``; the tree, the closures and the home quantities (kinematic only) are
+        not rebuilt. The URDF does not depend on either, so the chain is the one
+        ``RrsChainModel(design, variant)`` builds (a test compares them)."""
+        spec = loop_spec(design)
+        model = pin.Model(self.model)
+        if spec.gravity is not None:
+            model.gravity.linear = np.array(spec.gravity, dtype=float)
+        chain_model = dataclasses.replace(
+            self.chain_model,
+            pinocchio=model,
+            spec=spec,
+            gravity=readonly(model.gravity.linear),
+            friction=spec.friction,
+        )
+        out = copy.copy(self)
+        out.design = design
+        out._set_model(chain_model)
+        return out
 
     # ------------------------------------------------------------------ configurations
     def configuration(
@@ -174,9 +199,19 @@ class RrsChainModel(ClosedChainModel):
         return PinocchioJacobians(big_b @ k_inv, big_b, k, j_u, omega)
 
 
+_BASE_GRAVITY = Design().gravity
+_BASE_FRICTION = Friction()
+
+
 @functools.lru_cache(maxsize=16)
 def _shared_chain(design: Design, variant: Variant) -> RrsChainModel:
-    return RrsChainModel(design, variant)
+    # The gravity (a mount) and the friction (a Coulomb smoothing) do not change the tree:
+    # a design that differs from a built one only in those reuses its tree (the synthesis
+    # evaluates each candidate under its mount's gravity and the tracking friction).
+    base = design.replace(gravity=_BASE_GRAVITY, friction=_BASE_FRICTION)
+    if base == design:
+        return RrsChainModel(design, variant)
+    return _shared_chain(base, variant)._under_loads(design)
 
 
 def shared_chain(design: Design, variant: Variant = "paper") -> RrsChainModel:
