@@ -269,17 +269,65 @@ def _grown_section(
 def _radial_boundary(
     mech: Mechanism, z: float, psi: FloatArray, r_max: float, ideal: bool, iters: int = 40
 ) -> FloatArray:
-    """Largest ``r ≤ r_max`` with ``r (cos ψ, sin ψ)`` valid, by bisection from home (valid)."""
+    """Largest ``r ≤ r_max`` with ``r (cos ψ, sin ψ)`` valid, by bisection from home (valid).
+
+    A mechanism with closed forms (whose validity is pose by pose) tests the midpoints of
+    :data:`_BISECT_LEVELS` bisection steps in one call: the midpoints of every branch the
+    steps can take, each computed as the one-step bisection computes it, then the branch
+    taken is read off; the result is the one-step bisection's. The generic engine, whose
+    batches warm-start Newton from sample to sample, bisects one step per call.
+    """
     c, s = np.cos(psi), np.sin(psi)
     lo = np.zeros_like(psi)
     hi = np.full_like(psi, r_max)
     top = _valid(mech, hi * c, hi * s, z, ideal)
-    for _ in range(iters):
-        mid = 0.5 * (lo + hi)
-        v = _valid(mech, mid * c, mid * s, z, ideal)
-        lo = np.where(v, mid, lo)
-        hi = np.where(v, hi, mid)
+    done = 0
+    while done < iters:
+        levels = min(_BISECT_LEVELS if mech.closed_form else 1, iters - done)
+        lo, hi = _bisect_levels(mech, z, c, s, lo, hi, ideal, levels)
+        done += levels
     return np.where(top, r_max, lo)
+
+
+_BISECT_LEVELS = 2
+"""Bisection steps per validity call of a closed-form mechanism (3 midpoints per ray: with
+the IGM's fixed cost per call, 2 steps per call cost least)."""
+
+
+def _bisect_levels(
+    mech: Mechanism,
+    z: float,
+    c: FloatArray,
+    s: FloatArray,
+    lo: FloatArray,
+    hi: FloatArray,
+    ideal: bool,
+    levels: int,
+) -> tuple[FloatArray, FloatArray]:
+    """``levels`` bisection steps of the rays ``(c, s)`` on ``[lo, hi]`` with one validity
+    call: the midpoints of the 2^levels − 1 nodes of the bisection tree (heap order: node k's
+    interval splits at its midpoint into node 2k + 1, the lower half, and 2k + 2)."""
+    n_nodes = 2**levels - 1
+    node_lo = np.empty((n_nodes, lo.size))
+    node_hi = np.empty((n_nodes, lo.size))
+    mid = np.empty((n_nodes, lo.size))
+    node_lo[0], node_hi[0] = lo, hi
+    for k in range(n_nodes):
+        mid[k] = 0.5 * (node_lo[k] + node_hi[k])
+        if 2 * k + 2 < n_nodes:
+            node_lo[2 * k + 1], node_hi[2 * k + 1] = node_lo[k], mid[k]
+            node_lo[2 * k + 2], node_hi[2 * k + 2] = mid[k], node_hi[k]
+    valid = _valid(mech, mid * c, mid * s, z, ideal)
+    cols = np.arange(lo.size)
+    node = np.zeros(lo.size, dtype=np.int64)
+    lo, hi = lo.copy(), hi.copy()
+    for _ in range(levels):
+        v = valid[node, cols]
+        m = mid[node, cols]
+        lo = np.where(v, m, lo)
+        hi = np.where(v, hi, m)
+        node = 2 * node + np.where(v, 2, 1)
+    return lo, hi
 
 
 def _valid(mech: Mechanism, alpha: Any, beta: Any, z: Any, ideal: bool) -> BoolArray:

@@ -29,6 +29,7 @@ from rrs_pin.apps.reachability import (
 )
 from rrs_pin.apps.tracking import TrackingResult
 from rrs_pin.core.exceptions import RrsPinError
+from rrs_pin.mechanisms.interface import SampleFlags
 from rrs_pin.mechanisms.registry import MechanismLike
 from rrs_pin.mechanisms.rrs.design import TRACKING_EPSILON
 
@@ -233,6 +234,7 @@ def tracking_dynamics(
     mount: Mount = WALL,
     friction: bool = True,
     identified: Any = None,
+    flags: SampleFlags | None = None,
 ) -> TrackingDynamics:
     """Inverse dynamics with friction along ``trajectory`` and the daily motor energy.
 
@@ -245,6 +247,9 @@ def tracking_dynamics(
     torques are the identified model's (its inertias and friction, under the mount's gravity),
     else the mechanism's own (:meth:`~rrs_pin.mechanisms.interface.Mechanism.
     inverse_dynamics`).
+
+    ``flags``, the mechanism's flags of ``trajectory.x`` when the caller has them, spare
+    the inverse dynamics computing them again.
 
     The dynamics run wherever the legs close; samples outside the analysed workspace (e.g.
     a spline chord just past the sphere cone between two boundary orientations) are not
@@ -274,6 +279,7 @@ def tracking_dynamics(
             trajectory.xdd,
             friction=friction,
             epsilon=tracking_friction_epsilon(m),
+            flags=flags,
         )
     except ImportError as exc:
         raise RrsPinError(f"inverse dynamics is not available: {exc}") from exc

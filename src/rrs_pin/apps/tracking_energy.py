@@ -40,7 +40,7 @@ from rrs_pin.apps.tracking_dynamics import (
     tracking_friction_epsilon,
 )
 from rrs_pin.core.exceptions import RrsPinError
-from rrs_pin.mechanisms.interface import Mechanism, SampleFlags
+from rrs_pin.mechanisms.interface import Matrices, Mechanism, SampleFlags
 from rrs_pin.mechanisms.registry import MechanismLike
 
 __all__ = [
@@ -49,6 +49,7 @@ __all__ = [
     "PoseMargins",
     "day_samples",
     "energy_days",
+    "margins_of",
     "pose_margins",
 ]
 
@@ -134,18 +135,24 @@ def pose_margins(
     b = np.asarray(beta, dtype=float).reshape(-1)
     if a.size == 0:
         return PoseMargins(math.nan, math.nan, math.nan, math.nan, 0)
-    x = pointing_poses(m, a, b, z)
-    fl = m.flags(x)
+    fl, mats = m.flags_and_matrices(pointing_poses(m, a, b, z))
+    return margins_of(fl, mats, ideal)
+
+
+def margins_of(fl: SampleFlags, mats: Matrices, ideal: bool = False) -> PoseMargins:
+    """:class:`PoseMargins` of poses from their flags and matrices (:func:`pose_margins`)."""
+    n = fl.n_samples
+    if n == 0:
+        return PoseMargins(math.nan, math.nan, math.nan, math.nan, 0)
     closes = np.isfinite(fl.sphere_angle_max)
-    mats = m.matrices(x)
     big_b = np.asarray(mats.B)
     with np.errstate(invalid="ignore", divide="ignore"):
         inv_a = np.where(closes, np.nan_to_num(1.0 / fl.cond_A, nan=0.0), 0.0)
-        sv = np.full((a.size, 1), np.nan)
+        sv = np.full((n, 1), np.nan)
         ok_b = closes & np.all(np.isfinite(big_b), axis=(-2, -1))
         if ok_b.any():
             sv_b = np.linalg.svd(big_b[ok_b], compute_uv=False)
-            sv = np.full((a.size, sv_b.shape[-1]), np.nan)
+            sv = np.full((n, sv_b.shape[-1]), np.nan)
             sv[ok_b] = sv_b
         inv_b = np.where(closes, np.nan_to_num(sv[:, -1] / sv[:, 0], nan=0.0), 0.0)
         type1 = np.where(closes, np.nan_to_num(1.0 / fl.cond_B, nan=0.0), 0.0)
@@ -158,7 +165,7 @@ def pose_margins(
         float(np.min(type1)),
         float(np.min(inv_a)),
         float(np.min(lim_min)),
-        int(a.size),
+        int(n),
     )
 
 
@@ -293,9 +300,16 @@ def energy_days(
     outside = sum(int(np.count_nonzero(~t.valid)) for _, t in trajs)
     ia, ib = m.coordinates.index("alpha"), m.coordinates.index("beta")
     x_all = np.concatenate([t.x for _, t in trajs]) if trajs else np.zeros((0, m.n_coordinates))
-    margins = pose_margins(m, x_all[:, ia], x_all[:, ib], z, ideal)
-    sample = m.flags(x_all) if flags else None
-    results = _dynamics(m, trajs, mount, days, failed)
+    # the flags and matrices of every trajectory sample, once: the margins, the sample flags
+    # and the inverse dynamics (which would compute the flags again) share them
+    x_m = pointing_poses(m, x_all[:, ia], x_all[:, ib], z)
+    fl, mats = m.flags_and_matrices(x_m) if len(x_m) else (None, None)
+    if fl is None or mats is None:
+        margins = PoseMargins(math.nan, math.nan, math.nan, math.nan, 0)
+    else:
+        margins = margins_of(fl, mats, ideal)
+    sample = (fl if fl is not None else m.flags(x_all)) if flags else None
+    results = _dynamics(m, trajs, mount, days, failed, fl if _same(x_m, x_all) else None)
     qms = []
     for k, (t_k, qm, p) in results.items():
         energy[k] = float(np.sum(0.5 * (p[1:] + p[:-1]) * np.diff(t_k)))
@@ -311,15 +325,22 @@ def energy_days(
     return EnergyDays(energy, peak, rms, margins, outside, failed, n_ok, sample, eps)
 
 
+def _same(a: FloatArray, b: FloatArray) -> bool:
+    """The two pose arrays hold the same values (the margins' poses are the trajectories')."""
+    return a.shape == b.shape and bool(np.array_equal(a, b))
+
+
 def _dynamics(
     mech: Mechanism,
     trajs: list[tuple[int, DailyTrajectory]],
     mount: Mount,
     days: Sequence[DaySamples],
     failed: list[str],
+    flags: SampleFlags | None = None,
 ) -> dict[int, tuple[FloatArray, FloatArray, FloatArray]]:
-    """``{day index: (t, Q_m, positive power)}``: one inverse-dynamics call for all days, and
-    day by day when it fails (to name the failing days)."""
+    """``{day index: (t, Q_m, positive power)}``: one inverse-dynamics call for all days
+    (given ``flags``, the flags of all their samples), and day by day when it fails (to name
+    the failing days)."""
     if not trajs:
         return {}
     out: dict[int, tuple[FloatArray, FloatArray, FloatArray]] = {}
@@ -342,7 +363,7 @@ def _dynamics(
         False,
     )
     try:
-        dyn = tracking_dynamics(mech, joined, mount)
+        dyn = tracking_dynamics(mech, joined, mount, flags=flags)
     except RrsPinError:
         for k, t in trajs:
             try:

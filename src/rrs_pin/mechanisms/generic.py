@@ -34,6 +34,7 @@ from rrs_pin.mechanisms.interface import (
     SampleFlags,
     StaticsSolution,
     check_load_magnitude,
+    checked_flags,
 )
 
 __all__ = ["ChainMechanism", "ChainStatics", "with_epsilon"]
@@ -305,6 +306,7 @@ class ChainMechanism(Mechanism):
         xdd: ArrayLike,
         friction: bool = True,
         epsilon: float | None = None,
+        flags: SampleFlags | None = None,
     ) -> MotionDynamics:
         """Projected RNEA with the declared friction along a motion (N, m)."""
         from rrs_pin.analysis.chain_dynamics import chain_inverse_dynamics
@@ -313,9 +315,12 @@ class ChainMechanism(Mechanism):
         if fric is not None and epsilon is not None:
             fric = with_epsilon(fric, epsilon)
         res = chain_inverse_dynamics(self.chain, t, x, xd, xdd, friction=fric, flags=False)
-        data = self.chain.create_data()
-        closed = np.ones(res.t.size, dtype=bool)
-        flags = self._flags_of(data, res.configuration, closed)
+        if flags is None:
+            data = self.chain.create_data()
+            closed = np.ones(res.t.size, dtype=bool)
+            flags = self._flags_of(data, res.configuration, closed)
+        else:
+            flags = checked_flags(flags, res.t.size)
         return MotionDynamics(
             res.t,
             res.x,

@@ -47,6 +47,7 @@ __all__ = [
     "SampleFlags",
     "StaticsSolution",
     "check_load_magnitude",
+    "checked_flags",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -59,6 +60,17 @@ ANGULAR_COORDINATES = ("alpha", "beta", "gamma")
 LOAD_LIMIT = 1e150
 """Largest joint force or torque [N, N·m] the statics reports: beyond it the squares of the
 forces (their magnitudes, the friction loads) overflow float64 (1.8e308)."""
+
+
+def checked_flags(flags: SampleFlags, n: int) -> SampleFlags:
+    """``flags`` given for ``n`` samples (the ``flags`` argument of an inverse dynamics).
+
+    Raises:
+        ValueError: they are not ``n`` samples' flags.
+    """
+    if flags.n_samples != n:
+        raise ValueError(f"flags of {flags.n_samples} samples given for a motion of {n}")
+    return flags
 
 
 def check_load_magnitude(values: FloatArray, w: FloatArray) -> None:
@@ -477,6 +489,11 @@ class Mechanism(ABC):
     def flags(self, x: ArrayLike) -> SampleFlags:
         """Workspace and conditioning flags of poses ``x`` (N, m)."""
 
+    def flags_and_matrices(self, x: ArrayLike) -> tuple[SampleFlags, Matrices]:
+        """:meth:`flags` and :meth:`matrices` of poses ``x`` (N, m), for a caller that needs
+        both (a closed form computes them in one pass)."""
+        return self.flags(x), self.matrices(x)
+
     @abstractmethod
     def task_pose(self, x: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Task-frame origin (S, 3) [m] and rotation (S, 3, 3) at poses ``x`` (S, m)."""
@@ -498,12 +515,15 @@ class Mechanism(ABC):
         xdd: ArrayLike,
         friction: bool = True,
         epsilon: float | None = None,
+        flags: SampleFlags | None = None,
     ) -> MotionDynamics:
         """Actuated efforts (with the declared friction) along a motion ``x(t)`` (N, m).
 
         Args:
             epsilon: Coulomb smoothing velocity [rad/s] (SPEC §6; None: the mechanism's
                 default for the paper's laws).
+            flags: the :meth:`flags` of ``x`` when the caller has them (returned as
+                :attr:`MotionDynamics.flags`, not computed again); None: computed here.
         """
 
     @abstractmethod

@@ -24,23 +24,34 @@ from rrs_pin.mechanisms.rrs.geometry import (
 )
 from rrs_pin.mechanisms.rrs.kinematics import jacobians
 
-__all__ = ["pose_flags"]
+__all__ = ["pose_flags", "pose_flags_and_matrices"]
 
 _CHUNK = 20000
 
 
 def pose_flags(design: Design, x: FloatArray, mode: Mode = "default") -> SampleFlags:
     """Flags of the poses ``x = (α, β, Z)`` (N, 3) [rad, rad, m] in working ``mode``."""
+    return pose_flags_and_matrices(design, x, mode)[0]
+
+
+def pose_flags_and_matrices(
+    design: Design, x: FloatArray, mode: Mode = "default"
+) -> tuple[SampleFlags, FloatArray, FloatArray]:
+    """:func:`pose_flags` and the ``A``, ``B`` of eq. (21) (N, 3, 3) they are computed from
+    (:func:`~rrs_pin.mechanisms.rrs.kinematics.jacobians`), in one pass."""
     xx = np.asarray(x, dtype=float).reshape(-1, 3)
     n = xx.shape[0]
     sphere = np.full(n, np.nan)
     margin = np.full(n, np.nan)
     cond_a = np.full(n, np.inf)
     cond_b = np.full(n, np.inf)
+    big_a = np.empty((n, 3, 3))
+    big_b = np.empty((n, 3, 3))
     scale = np.array([1.0, 1.0, design.r])
     for c0 in range(0, n, _CHUNK):
         s = slice(c0, min(n, c0 + _CHUNK))
         j = jacobians(design, xx[s, 0], xx[s, 1], xx[s, 2], mode=mode)
+        big_a[s], big_b[s] = j.A, j.B
         closed = np.all(np.isfinite(j.q), axis=-1)
         rot = rotation_matrix(xx[s, 0], xx[s, 1], _gamma(design, xx[s]))
         with np.errstate(invalid="ignore"):
@@ -58,7 +69,7 @@ def pose_flags(design: Design, x: FloatArray, mode: Mode = "default") -> SampleF
         with np.errstate(divide="ignore", invalid="ignore"):
             sb = np.min(np.abs(np.sin(j.u - j.q)), axis=-1)
             cond_b[s] = np.where(closed, 1.0 / sb, np.inf)
-    return SampleFlags(sphere, margin, cond_a, cond_b, float(design.theta0))
+    return SampleFlags(sphere, margin, cond_a, cond_b, float(design.theta0)), big_a, big_b
 
 
 def _gamma(design: Design, x: FloatArray) -> FloatArray:

@@ -29,9 +29,10 @@ from rrs_pin.mechanisms.interface import (
     MotionDynamics,
     SampleFlags,
     StaticsSolution,
+    checked_flags,
 )
 from rrs_pin.mechanisms.rrs.design import Design
-from rrs_pin.mechanisms.rrs.flags import pose_flags
+from rrs_pin.mechanisms.rrs.flags import pose_flags, pose_flags_and_matrices
 from rrs_pin.mechanisms.rrs.geometry import (
     dgm_array,
     dgm_solutions,
@@ -181,6 +182,12 @@ class RrsMechanism(ChainMechanism, FamilyMethods):
         xx = self.coordinates_array(x).reshape(-1, 3)
         return pose_flags(self.design, xx)
 
+    def flags_and_matrices(self, x: ArrayLike) -> tuple[SampleFlags, Matrices]:
+        """The flags and ``A``, ``B`` of poses ``x`` (N, 3) from one pass of the closed forms."""
+        xx = self.coordinates_array(x).reshape(-1, 3)
+        flags, big_a, big_b = pose_flags_and_matrices(self.design, xx)
+        return flags, Matrices(big_a, big_b)
+
     def task_pose(self, x: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Platform centre ``o`` and rotation from the secondary coordinates (SPEC §3)."""
         _, a, b, z = self._split(x)
@@ -256,6 +263,7 @@ class RrsMechanism(ChainMechanism, FamilyMethods):
         xdd: ArrayLike,
         friction: bool = True,
         epsilon: float | None = None,
+        flags: SampleFlags | None = None,
     ) -> MotionDynamics:
         """Projected RNEA on the closed forms' joint motion, SPEC §6 friction."""
         # the 3-RRS inverse dynamics still live in analysis (moved down at the end of the
@@ -266,7 +274,10 @@ class RrsMechanism(ChainMechanism, FamilyMethods):
         if epsilon is not None:  # validated once, as for every chain (generic.with_epsilon)
             design = design.replace(friction=with_epsilon(design.friction, epsilon))
         res = inverse_dynamics(design, t, x, xd, xdd, friction=friction, model=self.variant)
-        flags = pose_flags(self.design, res.x)
+        if flags is None:
+            flags = pose_flags(self.design, res.x)
+        else:
+            flags = checked_flags(flags, res.t.size)
         return MotionDynamics(
             res.t,
             res.x,
