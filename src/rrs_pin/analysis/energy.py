@@ -9,7 +9,7 @@ import numpy as np
 from rrs_pin.analysis.projected_dynamics import FloatArray
 from rrs_pin.mechanisms.rrs.design import Design
 from rrs_pin.mechanisms.rrs.geometry import leg_frames
-from rrs_pin.mechanisms.rrs.kinematics import JointMotion
+from rrs_pin.mechanisms.rrs.kinematics import JointMotion, cross3
 from rrs_pin.mechanisms.rrs.masses import RrsMassData, mass_data
 from rrs_pin.mechanisms.rrs.urdf import Variant
 
@@ -37,7 +37,7 @@ def mechanism_energy(
     g = np.asarray(design.gravity, dtype=float)
     rot = motion.rotation
     rho = rot @ ms.platform_com
-    v_g = motion.velocity + np.cross(motion.omega, rho)
+    v_g = motion.velocity + cross3(motion.omega, rho)
     w_b = np.einsum("...ji,...j->...i", rot, motion.omega)
     ke = 0.5 * ms.platform_mass * np.sum(v_g**2, axis=-1) + 0.5 * np.einsum(
         "...i,ij,...j->...", w_b, ms.platform_inertia, w_b

@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 from rrs_pin.core.conditioning import singular_stack
 from rrs_pin.mechanisms.rrs.design import Design
 from rrs_pin.mechanisms.rrs.geometry import leg_frames, wrap_angle
-from rrs_pin.mechanisms.rrs.kinematics import JointMotion
+from rrs_pin.mechanisms.rrs.kinematics import JointMotion, cross3
 from rrs_pin.mechanisms.rrs.model import RrsChainModel, shared_chain
 from rrs_pin.mechanisms.rrs.urdf import Variant
 
@@ -153,7 +153,7 @@ def pinocchio_state(cc: RrsChainModel, motion: JointMotion) -> PinocchioState:
     v[:, pv + 3 : pv + 6] = w_l
     a[:, cc.crank_v] = motion.qdd
     a[:, cc.knee_v] = motion.udd - motion.qdd
-    a[:, pv : pv + 3] = np.einsum("nij,nj->ni", rt, motion.acceleration) - np.cross(w_l, v_l)
+    a[:, pv : pv + 3] = np.einsum("nij,nj->ni", rt, motion.acceleration) - cross3(w_l, v_l)
     a[:, pv + 3 : pv + 6] = np.einsum("nij,nj->ni", rt, motion.omega_dot)
     return PinocchioState(q, v, a)
 
@@ -172,7 +172,7 @@ def _split_reactions(
     """``V_i``, ``H_i`` and the remaining in-plane normal part of the rod forces on the platform."""
     e_ac = _rod_directions(design, u)
     _, e_t = leg_frames(design)
-    e_n = np.cross(e_t, e_ac)  # in the leg plane, ⊥ the rod
+    e_n = cross3(e_t, e_ac)  # in the leg plane, ⊥ the rod
     return (
         np.sum(force * e_ac, axis=-1),
         np.einsum("...ik,ik->...i", force, e_t),
@@ -205,7 +205,7 @@ def _sphere_jacobian(cc: RrsChainModel, joint_jac: FloatArray, points: FloatArra
     """
     lin = joint_jac[:, None, :3, :]
     ang = joint_jac[:, None, 3:, :]
-    vel = lin + np.cross(ang, points[..., :, None], axisa=-2, axisb=-2, axisc=-2)
+    vel = lin + cross3(ang, points[..., :, None], axis=-2)
     return (vel * _sign_mask(cc)).reshape(joint_jac.shape[0], 9, cc.model.nv)
 
 

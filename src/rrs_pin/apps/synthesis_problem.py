@@ -35,7 +35,7 @@ from rrs_pin.apps.tracking_summary import (
 )
 from rrs_pin.core.exceptions import RrsPinError, SynthesisError
 from rrs_pin.mechanisms.rrs.design import Design
-from rrs_pin.mechanisms.rrs.geometry import guiding_points, igm_array, leg_frames
+from rrs_pin.mechanisms.rrs.geometry import guiding_points, igm_array, igm_valid, leg_frames
 
 __all__ = [
     "CONSTRAINTS",
@@ -281,7 +281,7 @@ def evaluate_design(
     objectives["footprint"] = design.R
     normals = direction_from_az_el(target.azimuth, target.elevation) @ mount.rotation
     a, b = orientation_from_normal(normals)
-    ok = igm_array(design, a, b, z).valid(ideal=False)
+    ok = igm_valid(design, a, b, z, ideal=False)
     objectives["coverage"] = float(np.count_nonzero(ok)) / len(ok) if len(ok) else 0.0
     margins["coverage"] = objectives["coverage"] - bounds.min_coverage
     margins["home"] = home_margin(design, z)

@@ -305,6 +305,23 @@ def igm_array(
     return IGMResult(q, u, x, y, gamma, sphere_angle, disc, reachable, within, in_cone)
 
 
+def _leg_trig(design: Design) -> tuple[FloatArray, FloatArray]:
+    d = np.asarray(design.delta, dtype=float)
+    return np.cos(d), np.sin(d)
+
+
+def _leg_weights(design: Design) -> FloatArray:
+    """(4, 6) weights of ``(P, R[:, 0], R[:, 1], R[:, 2])``: columns ``A_i = P + r R
+    (cos δ_i, sin δ_i, 0)`` then ``R e_i(u0)`` (legs 1-3)."""
+    cd, sd = _leg_trig(design)
+    c0, s0 = math.cos(design.u0), math.sin(design.u0)
+    w = np.zeros((4, 6))
+    w[0, :3] = 1.0
+    w[1, :3], w[2, :3] = design.r * cd, design.r * sd
+    w[1, 3:], w[2, 3:], w[3, 3:] = c0 * cd, c0 * sd, -s0
+    return w
+
+
 def igm_valid(
     design: Design, alpha: ArrayLike, beta: ArrayLike, z: ArrayLike, ideal: bool = False
 ) -> NDArray[np.bool_]:
@@ -324,45 +341,46 @@ def igm_valid(
     """
     a, b, zz = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (alpha, beta, z)))
     ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
-    # secondary coordinates (as secondary_coordinates, XYZ)
-    f, g = -sa * sb, ca + cb
-    n = np.hypot(f, g)
-    cg, sg = g / n, f / n
-    r = design.r
-    x = 0.5 * r * ((cb - ca) * cg + sa * sb * sg)
-    y = -r * (sa * sb * cg + ca * sg)
-    # columns 0 and 1 of R = Rx(α) Ry(β) Rz(γ)
-    r00, r01 = cb * cg, -cb * sg
-    r10, r11 = sa * sb * cg + ca * sg, ca * cg - sa * sb * sg
-    r20, r21 = sa * sg - ca * sb * cg, ca * sb * sg + sa * cg
-    d = np.asarray(design.delta, dtype=float)
-    cd, sd = np.cos(d), np.sin(d)
-    # A_i = P + r R (cos δ_i, sin δ_i, 0) (delta_p = delta), legs on the last axis
-    ax = x[..., None] + r * (r00[..., None] * cd + r01[..., None] * sd)
-    ay = y[..., None] + r * (r10[..., None] * cd + r11[..., None] * sd)
-    zi = zz[..., None] + r * (r20[..., None] * cd + r21[..., None] * sd)
+    r, big_l = design.r, design.L
+    # secondary coordinates (as secondary_coordinates, XYZ) and R = Rx(α) Ry(β) Rz(γ)
+    sasb = sa * sb
+    g = ca + cb
+    n = np.hypot(sasb, g)
+    cg, sg = g / n, -sasb / n
+    cols = np.empty((*a.shape, 3, 4))  # rows x, y, z: (P, R[:, 0], R[:, 1], R[:, 2])
+    cols[..., 0, 1] = cb * cg
+    cols[..., 0, 2] = -cb * sg
+    cols[..., 0, 3] = sb
+    cols[..., 1, 1] = sasb * cg + ca * sg
+    cols[..., 1, 2] = ca * cg - sasb * sg
+    cols[..., 1, 3] = -sa * cb
+    cols[..., 2, 1] = sa * sg - ca * sb * cg
+    cols[..., 2, 2] = ca * sb * sg + sa * cg
+    cols[..., 2, 3] = ca * cb
+    cols[..., 0, 0] = 0.5 * r * ((cb - ca) * cg + sasb * sg)
+    cols[..., 1, 0] = -r * cols[..., 1, 1]
+    cols[..., 2, 0] = zz
+    # A_i = P + r R (cos δ_i, sin δ_i, 0) and R e_i(u0), e_i(u) = (cos δ cos u, sin δ cos u,
+    # −sin u), for the three legs at once (delta_p = delta)
+    pts = (cols.reshape(-1, 4) @ _leg_weights(design)).reshape(*a.shape, 3, 6)  # A_i, R e_i
+    cd, sd = _leg_trig(design)
+    ax, ay, zi = pts[..., 0, :3], pts[..., 1, :3], pts[..., 2, :3]
     rho = ax * cd + ay * sd
-    big_l = design.L
     dr = rho - design.R
-    qa = 2.0 * big_l * dr
-    qb = -2.0 * big_l * zi
-    qc = design.l**2 - big_l**2 - dr**2 - zi**2
-    n2 = qa**2 + qb**2
-    ok = n2 - qc**2 >= 0.0
+    qa = (2.0 * big_l) * dr
+    qb = (-2.0 * big_l) * zi
+    qc = (design.l**2 - big_l**2) - dr * dr - zi * zi
+    n2 = qa * qa + qb * qb
+    ok = n2 - qc * qc >= 0.0
     with np.errstate(invalid="ignore", divide="ignore"):
         psi = np.arccos(np.where(ok, np.clip(qc / np.sqrt(n2), -1.0, 1.0), np.nan))
         q = wrap_angle(np.arctan2(qb, qa) - psi)
         ok &= within_joint_limits(q, design.q_min, design.q_max)
         if not ideal:
-            cq, sq = np.cos(q), np.sin(q)
-            u = np.arctan2(zi - big_l * sq, design.R - big_l * cq - rho)
-            c0, s0 = math.cos(design.u0), math.sin(design.u0)
-            # [R] e_i(u0) with e_i(u) = (cos δ cos u, sin δ cos u, −sin u); R's last column
-            r02, r12, r22 = sb, -sa * cb, ca * cb
-            ex = c0 * (r00[..., None] * cd + r01[..., None] * sd) - s0 * r02[..., None]
-            ey = c0 * (r10[..., None] * cd + r11[..., None] * sd) - s0 * r12[..., None]
-            ez = c0 * (r20[..., None] * cd + r21[..., None] * sd) - s0 * r22[..., None]
-            cos_t = np.cos(u) * (cd * ex + sd * ey) - np.sin(u) * ez
+            u = np.arctan2(zi - big_l * np.sin(q), (design.R - rho) - big_l * np.cos(q))
+            re0 = pts[..., 3:]
+            cos_t = np.cos(u) * (cd * re0[..., 0, :] + sd * re0[..., 1, :])
+            cos_t -= np.sin(u) * re0[..., 2, :]
             ok &= np.arccos(np.clip(cos_t, -1.0, 1.0)) <= design.theta0
     return np.asarray(np.all(ok, axis=-1))
 

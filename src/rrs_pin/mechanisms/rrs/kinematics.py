@@ -35,6 +35,7 @@ __all__ = [
     "JointMotion",
     "coordinate_analysis",
     "coordinate_jacobians",
+    "cross3",
     "euler_rate_matrix",
     "jacobians",
     "joint_motion",
@@ -48,12 +49,27 @@ _UNIT = np.eye(3)
 _AX = {"X": 0, "Y": 1, "Z": 2}
 
 
+def cross3(a: ArrayLike, b: ArrayLike, axis: int = -1) -> FloatArray:
+    """``numpy.cross(a, b, axisa=axis, axisb=axis, axisc=axis)`` of 3-vectors, with the same
+    products and differences (so the same bits), without its per-call axis handling: the
+    batched kinematics call it on small stacks many times."""
+    aa, bb = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    tail = (slice(None),) * (-1 - axis)
+
+    def part(v: FloatArray, k: int) -> FloatArray:
+        return v[(Ellipsis, k, *tail)]
+
+    a0, a1, a2 = part(aa, 0), part(aa, 1), part(aa, 2)
+    b0, b1, b2 = part(bb, 0), part(bb, 1), part(bb, 2)
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=axis)
+
+
 def inv3(m: ArrayLike) -> tuple[FloatArray, FloatArray]:
     """Batched inverse and determinant of 3x3 matrices (adjugate; inf/nan when singular)."""
     m = np.asarray(m, dtype=float)
-    c0 = np.cross(m[..., 1, :], m[..., 2, :])
-    c1 = np.cross(m[..., 2, :], m[..., 0, :])
-    c2 = np.cross(m[..., 0, :], m[..., 1, :])
+    c0 = cross3(m[..., 1, :], m[..., 2, :])
+    c1 = cross3(m[..., 2, :], m[..., 0, :])
+    c2 = cross3(m[..., 0, :], m[..., 1, :])
     det = np.sum(m[..., 0, :] * c0, axis=-1)
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = np.stack([c0, c1, c2], axis=-1) / det[..., None, None]
@@ -93,7 +109,7 @@ def _constraint_rows(
     """M, N of the secondary-rate equations ``M (Ẋ, Ẏ, γ̇) + N (α̇, β̇, Ż) = 0``; and ρa × e_t."""
     _, e_t = leg_frames(design)
     ra = np.einsum("...jk,ik->...ij", rot, platform_points(design))  # S + (leg, xyz)
-    w = np.cross(ra, e_t)  # e_t · (ω × ρa) = ω · (ρa × e_t)
+    w = cross3(ra, e_t)  # e_t · (ω × ρa) = ω · (ρa × e_t)
     shape = rot.shape[:-2] + (3, 3)
     m = np.empty(shape)
     m[..., 0] = e_t[:, 0]
@@ -176,8 +192,8 @@ def jacobians(
     a_pts = pose.position[..., None, :] + ra
     c_pts = crank_tips(design, q)
     # dA_i/dx = dP/dx + ω × ρa_i = dP/dx − [ρa_i]× dω/dx
-    d_a = rates.position[..., None, :, :] - np.cross(
-        ra[..., :, :, None], rates.omega[..., None, :, :], axisa=-2, axisb=-2, axisc=-2
+    d_a = rates.position[..., None, :, :] - cross3(
+        ra[..., :, :, None], rates.omega[..., None, :, :], axis=-2
     )
     big_a = np.einsum("...ik,...ikj->...ij", a_pts - c_pts, d_a)
     big_b = design.L * design.l * np.sin(u - q)[..., None] * _UNIT
@@ -309,12 +325,12 @@ def joint_motion(
     omega = np.einsum("...ij,...j->...i", euler, thd)
     vel = np.stack([sec_d[..., 0], sec_d[..., 1], xd[..., 2]], axis=-1)
     e1, e2, e3 = euler[..., 0], euler[..., 1], euler[..., 2]
-    bias_w = thd[..., 1:2] * thd[..., 0:1] * np.cross(e1, e2) + thd[..., 2:3] * np.cross(
+    bias_w = thd[..., 1:2] * thd[..., 0:1] * cross3(e1, e2) + thd[..., 2:3] * cross3(
         thd[..., 0:1] * e1 + thd[..., 1:2] * e2, e3
     )
     ra = np.einsum("...jk,ik->...ij", pose.rotation, platform_points(design))
     om = omega[..., None, :]
-    centripetal = np.cross(om, np.cross(om, ra))
+    centripetal = cross3(om, cross3(om, ra))
     _, e_t = leg_frames(design)
     rhs = (
         -np.einsum("...ij,...j->...i", n, xdd)
@@ -326,8 +342,8 @@ def joint_motion(
     omega_dot = np.einsum("...ij,...j->...i", euler, thdd) + bias_w
     acc = np.stack([sec_dd[..., 0], sec_dd[..., 1], xdd[..., 2]], axis=-1)
     pts = pose.position[..., None, :] + ra
-    pts_v = vel[..., None, :] + np.cross(om, ra)
-    pts_a = acc[..., None, :] + np.cross(omega_dot[..., None, :], ra) + centripetal
+    pts_v = vel[..., None, :] + cross3(om, ra)
+    pts_a = acc[..., None, :] + cross3(omega_dot[..., None, :], ra) + centripetal
     # planar 2R legs: in-plane (e_r, e_z) components
     e_r, _ = leg_frames(design)
     q, u = sol.q, sol.u
@@ -400,7 +416,7 @@ def coordinate_jacobians(
     euler = euler_rate_matrix(p[..., 3], p[..., 4], p[..., 5], convention)
     _, e_t = leg_frames(design)
     ra = np.einsum("...jk,ik->...ij", rot, platform_points(design))
-    w = np.cross(ra, e_t)
+    w = cross3(ra, e_t)
     grad = np.empty(p.shape[:-1] + (3, 6))
     grad[..., 0:3] = e_t
     grad[..., 3:6] = np.einsum("...ik,...kj->...ij", w, euler) / design.r
