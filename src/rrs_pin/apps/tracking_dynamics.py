@@ -39,6 +39,7 @@ __all__ = [
     "TrackingDynamics",
     "daily_trajectory",
     "dynamics_available",
+    "spline_derivatives",
     "tracking_design",
     "tracking_dynamics",
     "tracking_friction_epsilon",
@@ -167,12 +168,9 @@ def daily_trajectory(
                 ang[idx] = pa + (qa - pa) * _smoothstep(s / big_t)[:, None]
         if periodic:
             ang[-1] = ang[0]
-    from scipy.interpolate import CubicSpline
-
     ang = np.unwrap(ang, axis=0)
-    spline = CubicSpline(t, ang, axis=0, bc_type="periodic" if periodic else "not-a-knot")
     tt = np.linspace(t[0], t[-1], (n - 1) * max(1, int(oversample)) + 1)
-    s0, s1, s2 = spline(tt), spline(tt, 1), spline(tt, 2)
+    s0, s1, s2 = spline_derivatives(t, ang, periodic, tt)
     xs = pointing_poses(m, s0[:, 0], s0[:, 1], result.z)
     xds = np.zeros_like(xs)
     xdds = np.zeros_like(xs)
@@ -181,6 +179,85 @@ def daily_trajectory(
     valid = m.reachable(xs, result.ideal)
     track = np.interp(tt, t, day.astype(float)) > 0.5
     return DailyTrajectory(tt, xs, xds, xdds, track, valid, periodic)
+
+
+def spline_derivatives(
+    t: FloatArray, y: FloatArray, periodic: bool, at: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Values, first and second derivatives at ``at`` of the cubic spline through ``y(t)``
+    (``y`` (n, k), ``n ≥ 4``) that ``scipy.interpolate.CubicSpline(t, y, axis=0,
+    bc_type="periodic" if periodic else "not-a-knot")`` builds: its linear systems for the
+    knot slopes (its formulas, the same LAPACK ``gtsv``), then the cubic of each interval,
+    with none of its per-call checks (a daily trajectory builds one per day; a test
+    compares the two).
+
+    Raises:
+        ValueError: ``periodic`` and ``y`` does not end where it starts.
+        numpy.linalg.LinAlgError: a singular system (coincident knots).
+    """
+    from scipy.linalg.lapack import dgtsv
+
+    tk = np.asarray(t, dtype=float)
+    yk = np.asarray(y, dtype=float)
+    n = len(tk)
+    if periodic and not np.allclose(yk[0], yk[-1], rtol=1e-15, atol=1e-15):
+        raise ValueError("a periodic spline needs its first and last values equal")
+    dx = np.diff(tk)
+    dxr = dx[:, None]
+    slope = np.diff(yk, axis=0) / dxr
+    band = np.zeros((3, n))  # rows: upper diagonal, diagonal, lower diagonal
+    rhs = np.empty(yk.shape)
+    band[1, 1:-1] = 2 * (dx[:-1] + dx[1:])
+    band[0, 2:] = dx[:-1]
+    band[-1, :-2] = dx[1:]
+    rhs[1:-1] = 3 * (dxr[1:] * slope[:-1] + dxr[:-1] * slope[1:])
+
+    def solve(ab: FloatArray, b: FloatArray) -> FloatArray:
+        *_, x, info = dgtsv(ab[2, :-1], ab[1, :], ab[0, 1:], b)
+        if info > 0:
+            raise np.linalg.LinAlgError("singular matrix")
+        return np.asarray(x)
+
+    if periodic:  # the condensed (n - 2) system of the (n - 1) periodic unknowns
+        band = band[:, :-1]
+        band[1, 0] = 2 * (dx[-1] + dx[0])
+        band[0, 1] = dx[-1]
+        rhs = rhs[:-1]
+        rhs[0] = 3 * (dxr[0] * slope[-1] + dxr[-1] * slope[0])
+        rhs[-1] = 3 * (dxr[-1] * slope[-2] + dxr[-2] * slope[-1])
+        b2 = np.zeros_like(rhs[:-1])
+        b2[0], b2[-1] = -dx[0], -dx[-3]
+        s1 = solve(band[:, :-1], rhs[:-1].copy())
+        s2 = solve(band[:, :-1], b2)
+        s_m1 = (rhs[-1] - dx[-2] * s1[0] - dx[-1] * s1[-1]) / (
+            2 * (dx[-1] + dx[-2]) + dx[-2] * s2[0] + dx[-1] * s2[-1]
+        )
+        dydx = np.empty(yk.shape)
+        dydx[:-2] = s1 + s_m1 * s2
+        dydx[-2] = s_m1
+        dydx[-1] = dydx[0]
+    else:  # not-a-knot ends
+        band[1, 0] = dx[1]
+        band[0, 1] = d = tk[2] - tk[0]
+        rhs[0] = ((dxr[0] + 2 * d) * dxr[1] * slope[0] + dxr[0] ** 2 * slope[1]) / d
+        band[1, -1] = dx[-2]
+        band[-1, -2] = d = tk[-1] - tk[-3]
+        rhs[-1] = (dxr[-1] ** 2 * slope[-2] + (2 * d + dxr[-1]) * dxr[-2] * slope[-1]) / d
+        dydx = solve(band, rhs)
+    # the cubic of each interval (scipy's CubicHermiteSpline coefficients)
+    tc = (dydx[:-1] + dydx[1:] - 2 * slope) / dxr
+    c0, c1, c2, c3 = tc / dxr, (slope - dydx[:-1]) / dxr - tc, dydx[:-1], yk[:-1]
+    xs = np.asarray(at, dtype=float)
+    if periodic:  # as PPoly's periodic extrapolation
+        xs = tk[0] + (xs - tk[0]) % (tk[-1] - tk[0])
+    k = np.clip(np.searchsorted(tk, xs, side="right") - 1, 0, n - 2)
+    h = (xs - tk[k])[:, None]
+    c0, c1, c2, c3 = c0[k], c1[k], c2[k], c3[k]
+    return (
+        ((c0 * h + c1) * h + c2) * h + c3,
+        (3.0 * c0 * h + 2.0 * c1) * h + c2,
+        6.0 * c0 * h + 2.0 * c1,
+    )
 
 
 class TrackingDynamics(NamedTuple):
