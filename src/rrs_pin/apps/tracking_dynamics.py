@@ -29,7 +29,7 @@ from rrs_pin.apps.reachability import (
 )
 from rrs_pin.apps.tracking import TrackingResult
 from rrs_pin.core.exceptions import RrsPinError
-from rrs_pin.mechanisms.interface import SampleFlags
+from rrs_pin.mechanisms.interface import Mechanism, SampleFlags
 from rrs_pin.mechanisms.registry import MechanismLike
 from rrs_pin.mechanisms.rrs.design import TRACKING_EPSILON
 
@@ -37,6 +37,7 @@ __all__ = [
     "TRACKING_EPSILON",
     "DailyTrajectory",
     "TrackingDynamics",
+    "commanded_trajectory",
     "daily_trajectory",
     "dynamics_available",
     "spline_derivatives",
@@ -131,13 +132,33 @@ def daily_trajectory(
     Raises:
         RrsPinError: if the result has fewer than 4 samples or no time step.
     """
+    m = pointing_mechanism(mech)
+    traj = commanded_trajectory(m, result, return_time, oversample)
+    return traj._replace(valid=m.reachable(traj.x, result.ideal))
+
+
+def commanded_trajectory(
+    mech: Mechanism,
+    result: TrackingResult,
+    return_time: float = 3600.0,
+    oversample: int = 1,
+    home_ok: bool | None = None,
+) -> DailyTrajectory:
+    """:func:`daily_trajectory` without its validity check (``valid`` all True), for a
+    caller that checks the samples of several days at once; ``home_ok``, whether the home
+    orientation is reachable at ``result.z`` when the caller knows it (None: tested here).
+
+    Raises:
+        RrsPinError: if the result has fewer than 4 samples or no time step.
+    """
     day = result.daylight & np.isfinite(result.alpha)
     n = len(day)
     if n < 4 or result.step <= 0:
         raise RrsPinError("a daily trajectory needs at least 4 evenly spaced timed samples")
-    m = pointing_mechanism(mech)
+    m = mech
     t = result.step * np.arange(n, dtype=float)
-    home_ok = bool(_valid(m, np.zeros(1), np.zeros(1), result.z, result.ideal)[0])
+    if home_ok is None:
+        home_ok = bool(_valid(m, np.zeros(1), np.zeros(1), result.z, result.ideal)[0])
     ang = np.zeros((n, 2))
     ang[day, 0], ang[day, 1] = result.alpha[day], result.beta[day]
     periodic = bool(day.any() and not day[0] and not day[-1])
@@ -176,9 +197,8 @@ def daily_trajectory(
     xdds = np.zeros_like(xs)
     cols = [m.coordinates.index("alpha"), m.coordinates.index("beta")]
     xds[:, cols], xdds[:, cols] = s1, s2
-    valid = m.reachable(xs, result.ideal)
     track = np.interp(tt, t, day.astype(float)) > 0.5
-    return DailyTrajectory(tt, xs, xds, xdds, track, valid, periodic)
+    return DailyTrajectory(tt, xs, xds, xdds, track, np.ones(len(tt), dtype=bool), periodic)
 
 
 def spline_derivatives(

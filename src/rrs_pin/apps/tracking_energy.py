@@ -35,7 +35,7 @@ from rrs_pin.apps.reachability import (
 from rrs_pin.apps.tracking import TrackingResult
 from rrs_pin.apps.tracking_dynamics import (
     DailyTrajectory,
-    daily_trajectory,
+    commanded_trajectory,
     tracking_dynamics,
     tracking_friction_epsilon,
 )
@@ -263,6 +263,7 @@ def energy_days(
     trajs: list[tuple[int, DailyTrajectory]] = []
     energy = np.full(len(days), np.nan)
     failed: list[str] = []
+    home_ok: bool | None = None
     start = 0
     for k, (d, n) in enumerate(zip(days, sizes, strict=True)):
         sl = slice(start, start + n)
@@ -293,10 +294,18 @@ def energy_days(
             step=float(d.step),
             n_days=1.0,
         )
+        if home_ok is None:  # the same for every day: tested once
+            home_ok = bool(m.reachable(pointing_poses(m, 0.0, 0.0, z), ideal))
         try:
-            trajs.append((k, daily_trajectory(m, res, return_time)))
+            trajs.append((k, commanded_trajectory(m, res, return_time, home_ok=home_ok)))
         except RrsPinError as exc:
             failed.append(f"{d.label}: {exc}")
+    if trajs:  # daily_trajectory's validity check, for every day at once
+        valid = m.reachable(np.concatenate([t.x for _, t in trajs]), ideal)
+        cuts = np.cumsum([len(t.t) for _, t in trajs])[:-1]
+        trajs = [
+            (k, t._replace(valid=v)) for (k, t), v in zip(trajs, np.split(valid, cuts), strict=True)
+        ]
     outside = sum(int(np.count_nonzero(~t.valid)) for _, t in trajs)
     ia, ib = m.coordinates.index("alpha"), m.coordinates.index("beta")
     x_all = np.concatenate([t.x for _, t in trajs]) if trajs else np.zeros((0, m.n_coordinates))
