@@ -345,9 +345,11 @@ def pointing_poses(mech: Mechanism, alpha: Any, beta: Any, z: Any = None) -> Flo
     a = np.asarray(alpha, dtype=float)
     b = np.asarray(beta, dtype=float)
     zz = np.asarray(np.nan if z is None else z, dtype=float)
-    a, b, zz = np.broadcast_arrays(a, b, zz)
+    shape = a.shape if a.shape == b.shape and zz.ndim == 0 else np.broadcast_shapes(
+        a.shape, b.shape, zz.shape
+    )  # the assignments below broadcast
     names = mech.coordinates
-    x = np.empty((*a.shape, len(names)))
+    x = np.empty((*shape, len(names)))
     x[...] = mech.working_pose()
     x[..., names.index("alpha")] = a
     x[..., names.index("beta")] = b

@@ -280,11 +280,18 @@ def _radial_boundary(
     c, s = np.cos(psi), np.sin(psi)
     lo = np.zeros_like(psi)
     hi = np.full_like(psi, r_max)
-    top = _valid(mech, hi * c, hi * s, z, ideal)
-    done = 0
+    if not mech.closed_form or iters < 1:
+        top = _valid(mech, hi * c, hi * s, z, ideal)
+        for _ in range(iters):
+            lo, hi, _ = _bisect_levels(mech, z, c, s, lo, hi, ideal, 1)
+        return np.where(top, r_max, lo)
+    # the ray ends r_max are tested with the first midpoints
+    levels = min(_BISECT_LEVELS, iters)
+    lo, hi, top = _bisect_levels(mech, z, c, s, lo, hi, ideal, levels, hi)
+    done = levels
     while done < iters:
-        levels = min(_BISECT_LEVELS if mech.closed_form else 1, iters - done)
-        lo, hi = _bisect_levels(mech, z, c, s, lo, hi, ideal, levels)
+        levels = min(_BISECT_LEVELS, iters - done)
+        lo, hi, _ = _bisect_levels(mech, z, c, s, lo, hi, ideal, levels)
         done += levels
     return np.where(top, r_max, lo)
 
@@ -303,20 +310,24 @@ def _bisect_levels(
     hi: FloatArray,
     ideal: bool,
     levels: int,
-) -> tuple[FloatArray, FloatArray]:
+    extra: FloatArray | None = None,
+) -> tuple[FloatArray, FloatArray, BoolArray | None]:
     """``levels`` bisection steps of the rays ``(c, s)`` on ``[lo, hi]`` with one validity
     call: the midpoints of the 2^levels − 1 nodes of the bisection tree (heap order: node k's
-    interval splits at its midpoint into node 2k + 1, the lower half, and 2k + 2)."""
+    interval splits at its midpoint into node 2k + 1, the lower half, and 2k + 2). Returns
+    the new ``(lo, hi)`` and the validity at the radii ``extra`` (tested in the same call)."""
     n_nodes = 2**levels - 1
     node_lo = np.empty((n_nodes, lo.size))
     node_hi = np.empty((n_nodes, lo.size))
-    mid = np.empty((n_nodes, lo.size))
+    mid = np.empty((n_nodes + (extra is not None), lo.size))
     node_lo[0], node_hi[0] = lo, hi
     for k in range(n_nodes):
         mid[k] = 0.5 * (node_lo[k] + node_hi[k])
         if 2 * k + 2 < n_nodes:
             node_lo[2 * k + 1], node_hi[2 * k + 1] = node_lo[k], mid[k]
             node_lo[2 * k + 2], node_hi[2 * k + 2] = mid[k], node_hi[k]
+    if extra is not None:
+        mid[-1] = extra
     valid = _valid(mech, mid * c, mid * s, z, ideal)
     cols = np.arange(lo.size)
     node = np.zeros(lo.size, dtype=np.int64)
@@ -327,7 +338,7 @@ def _bisect_levels(
         lo = np.where(v, m, lo)
         hi = np.where(v, hi, m)
         node = 2 * node + np.where(v, 2, 1)
-    return lo, hi
+    return lo, hi, (valid[-1] if extra is not None else None)
 
 
 def _valid(mech: Mechanism, alpha: Any, beta: Any, z: Any, ideal: bool) -> BoolArray:

@@ -194,6 +194,9 @@ def mount_spec(azimuth: float, tilt: float) -> str:
     return f"{math.degrees(azimuth)!r},{math.degrees(tilt)!r}"
 
 
+_PAPER = Design.paper()
+
+
 def decode(bounds: Bounds, x: FloatArray) -> tuple[Design, Mount, float]:
     """Design, mount and working height of the free-variable vector ``x``.
 
@@ -211,7 +214,7 @@ def decode(bounds: Bounds, x: FloatArray) -> tuple[Design, Mount, float]:
         v = get(n)
         if v is not None:
             fields[n] = v
-    design = Design.paper().replace(**fields)
+    design = _PAPER.replace(**fields)
     mount = Mount.from_spec(mount_spec(get("mount_azimuth") or 0.0, get("mount_tilt") or 0.0))
     return design, mount, float(get("z") or 0.0)
 

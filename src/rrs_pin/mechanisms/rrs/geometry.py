@@ -339,7 +339,9 @@ def igm_valid(
     Returns:
         Pose validity, shape S.
     """
-    a, b, zz = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (alpha, beta, z)))
+    a, b, zz = (np.asarray(v, dtype=float) for v in (alpha, beta, z))
+    if not a.shape == b.shape == zz.shape:
+        a, b, zz = np.broadcast_arrays(a, b, zz)
     ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
     r, big_l = design.r, design.L
     # secondary coordinates (as secondary_coordinates, XYZ) and R = Rx(α) Ry(β) Rz(γ)

@@ -208,9 +208,9 @@ def _shared_chain(design: Design, variant: Variant) -> RrsChainModel:
     # The gravity (a mount) and the friction (a Coulomb smoothing) do not change the tree:
     # a design that differs from a built one only in those reuses its tree (the synthesis
     # evaluates each candidate under its mount's gravity and the tracking friction).
-    base = design.replace(gravity=_BASE_GRAVITY, friction=_BASE_FRICTION)
-    if base == design:
+    if design.gravity == _BASE_GRAVITY and design.friction == _BASE_FRICTION:
         return RrsChainModel(design, variant)
+    base = design.replace(gravity=_BASE_GRAVITY, friction=_BASE_FRICTION)
     return _shared_chain(base, variant)._under_loads(design)
 
 
