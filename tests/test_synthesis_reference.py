@@ -179,9 +179,7 @@ def test_cross3_is_numpys_cross() -> None:
 
 def _poses(n: int = 200) -> np.ndarray:
     rng = np.random.default_rng(5)
-    return np.column_stack(
-        [rng.uniform(-0.4, 0.4, n), rng.uniform(-0.4, 0.4, n), np.full(n, 0.85)]
-    )
+    return np.column_stack([rng.uniform(-0.4, 0.4, n), rng.uniform(-0.4, 0.4, n), np.full(n, 0.85)])
 
 
 def test_flags_and_matrices_in_one_pass_are_the_flags_and_the_matrices() -> None:

@@ -345,8 +345,10 @@ def pointing_poses(mech: Mechanism, alpha: Any, beta: Any, z: Any = None) -> Flo
     a = np.asarray(alpha, dtype=float)
     b = np.asarray(beta, dtype=float)
     zz = np.asarray(np.nan if z is None else z, dtype=float)
-    shape = a.shape if a.shape == b.shape and zz.ndim == 0 else np.broadcast_shapes(
-        a.shape, b.shape, zz.shape
+    shape = (
+        a.shape
+        if a.shape == b.shape and zz.ndim == 0
+        else np.broadcast_shapes(a.shape, b.shape, zz.shape)
     )  # the assignments below broadcast
     names = mech.coordinates
     x = np.empty((*shape, len(names)))

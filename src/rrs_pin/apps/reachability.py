@@ -287,7 +287,8 @@ def _radial_boundary(
         return np.where(top, r_max, lo)
     # the ray ends r_max are tested with the first midpoints
     levels = min(_BISECT_LEVELS, iters)
-    lo, hi, top = _bisect_levels(mech, z, c, s, lo, hi, ideal, levels, hi)
+    lo, hi, ends = _bisect_levels(mech, z, c, s, lo, hi, ideal, levels, hi)
+    top = np.asarray(ends, dtype=bool)
     done = levels
     while done < iters:
         levels = min(_BISECT_LEVELS, iters - done)

@@ -54,10 +54,10 @@ def cross3(a: ArrayLike, b: ArrayLike, axis: int = -1) -> FloatArray:
     products and differences (so the same bits), without its per-call axis handling: the
     batched kinematics call it on small stacks many times."""
     aa, bb = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    tail = (slice(None),) * (-1 - axis)
+    tail: tuple[slice, ...] = (slice(None),) * (-1 - axis)
 
     def part(v: FloatArray, k: int) -> FloatArray:
-        return v[(Ellipsis, k, *tail)]
+        return np.asarray(v[(Ellipsis, k) + tail])
 
     a0, a1, a2 = part(aa, 0), part(aa, 1), part(aa, 2)
     b0, b1, b2 = part(bb, 0), part(bb, 1), part(bb, 2)
