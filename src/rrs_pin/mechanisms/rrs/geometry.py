@@ -373,17 +373,23 @@ def igm_valid(
     qb = (-2.0 * big_l) * zi
     qc = (design.l**2 - big_l**2) - dr * dr - zi * zi
     n2 = qa * qa + qb * qb
-    ok = n2 - qc * qc >= 0.0
+    disc = n2 - qc * qc
+    ok = disc >= 0.0
     with np.errstate(invalid="ignore", divide="ignore"):
         psi = np.arccos(np.where(ok, np.clip(qc / np.sqrt(n2), -1.0, 1.0), np.nan))
         q = wrap_angle(np.arctan2(qb, qa) - psi)
         ok &= within_joint_limits(q, design.q_min, design.q_max)
         if not ideal:
-            u = np.arctan2(zi - big_l * np.sin(q), (design.R - rho) - big_l * np.cos(q))
+            # cos q, sin q of q = atan2(b, a) − acos(c/√(a² + b²)) (sin ψ = √Δ/√(a² + b²)),
+            # then the rod direction (cos u, sin u) and cos θ_i, without the angles
+            root = np.sqrt(disc)
+            cq = (qa * qc + qb * root) / n2
+            sq = (qb * qc - qa * root) / n2
+            rx = (design.R - rho) - big_l * cq  # (cos u, sin u) ∝ (rx, rz)
+            rz = zi - big_l * sq
             re0 = pts[..., 3:]
-            cos_t = np.cos(u) * (cd * re0[..., 0, :] + sd * re0[..., 1, :])
-            cos_t -= np.sin(u) * re0[..., 2, :]
-            ok &= np.arccos(np.clip(cos_t, -1.0, 1.0)) <= design.theta0
+            cos_t = rx * (cd * re0[..., 0, :] + sd * re0[..., 1, :]) - rz * re0[..., 2, :]
+            ok &= cos_t / np.hypot(rx, rz) >= math.cos(design.theta0)
     return np.asarray(np.all(ok, axis=-1))
 
 
