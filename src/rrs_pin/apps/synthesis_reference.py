@@ -6,7 +6,8 @@ per-day APIs, day by day, with nothing shared between the days or the stages.
 and shared by the margins and the inverse dynamics). This module scores the same design the
 slow way, so that a test can check the fast path against it:
 
-* coverage: the full closed-form IGM (``igm_array``) on the target samples;
+* coverage: the mechanism's full IGM (:meth:`~rrs_pin.mechanisms.interface.Mechanism.igm`,
+  configurations included) on the target samples;
 * each energy day: :func:`rrs_pin.apps.tracking_summary.analyse_day` (its own sun path from
   pvlib, tracking, daily trajectory and inverse dynamics with friction through
   :meth:`~rrs_pin.mechanisms.interface.Mechanism.inverse_dynamics`);
@@ -24,7 +25,12 @@ from typing import Any
 
 import numpy as np
 
-from rrs_pin.apps.pointing import Mount, direction_from_az_el, orientation_from_normal
+from rrs_pin.apps.pointing import (
+    direction_from_az_el,
+    orientation_from_normal,
+    pointing_mechanism,
+    pointing_poses,
+)
 from rrs_pin.apps.synthesis_bounds import Bounds
 from rrs_pin.apps.synthesis_problem import (
     CONSTRAINTS,
@@ -37,31 +43,17 @@ from rrs_pin.apps.synthesis_problem import (
 from rrs_pin.apps.tracking_energy import margins_of
 from rrs_pin.apps.tracking_summary import analyse_day, energy_dates, year_reachable_grid
 from rrs_pin.core.exceptions import RrsPinError, SynthesisError
-from rrs_pin.mechanisms.rrs.design import Design
-from rrs_pin.mechanisms.rrs.geometry import igm_array
-from rrs_pin.mechanisms.rrs.mechanism import RrsMechanism
 
-__all__ = ["evaluate_design_reference", "evaluate_reference"]
+__all__ = ["evaluate_reference"]
 
 
 def evaluate_reference(x: Any, bounds: Bounds, target: Target, site: Any) -> Evaluation:
-    """:func:`evaluate_design_reference` of the free-variable vector ``x``.
-
-    Raises:
-        InvalidDesign: the variables do not make a valid design.
-    """
-    design, mount, z = decode(bounds, np.asarray(x, dtype=float))
-    return evaluate_design_reference(design, mount, z, bounds, target, site)
-
-
-def evaluate_design_reference(
-    design: Design, mount: Mount, z: float, bounds: Bounds, target: Target, site: Any
-) -> Evaluation:
-    """The objectives and margins of :func:`~rrs_pin.apps.synthesis_problem.evaluate_design`,
-    computed day by day through the public APIs (see the module docstring).
+    """The objectives and margins of :func:`~rrs_pin.apps.synthesis_problem.evaluate` at the
+    free-variable vector ``x``, computed day by day through the public APIs (see the module
+    docstring).
 
     Args:
-        design, mount, z: the candidate (``z`` [m]).
+        x: the free variables of ``bounds``.
         bounds: the search space (its sampling and limits).
         target: a ``"sun-year"`` target of ``site``.
         site: the :class:`rrs_pin.apps.sun.Site` the target was sampled for (the energy days'
@@ -69,22 +61,24 @@ def evaluate_design_reference(
 
     Raises:
         SynthesisError: the target is not a sun year.
+        InvalidDesign: the variables do not make a valid design.
     """
     if target.kind != "sun-year":
         raise SynthesisError("the straightforward evaluation covers the sun-year target only")
+    design, mount, z = decode(bounds, np.asarray(x, dtype=float))
+    mech = pointing_mechanism(design)
     objectives = {o.name: math.nan for o in OBJECTIVES}
     margins = dict.fromkeys(CONSTRAINTS, -1.0)
     objectives["footprint"] = design.R
     normals = direction_from_az_el(target.azimuth, target.elevation) @ mount.rotation
     a, b = orientation_from_normal(normals)
-    ok = igm_array(design, a, b, z).valid(ideal=False)
+    ok = mech.igm(pointing_poses(mech, a, b, z)).valid
     objectives["coverage"] = float(np.count_nonzero(ok)) / len(ok) if len(ok) else 0.0
     margins["coverage"] = objectives["coverage"] - bounds.min_coverage
     margins["home"] = home_margin(design, z)
     if margins["home"] < 0.0:
         return Evaluation(objectives, margins, False, "the home orientation does not assemble")
     s = target.sampling
-    mech = RrsMechanism(design)
     grid = year_reachable_grid(
         mech, z, False, math.radians(s.grid_step_deg), s.boundary_rays, False
     )
