@@ -18,11 +18,9 @@ from rrs_pin.mechanisms.rrs.assembly import joint_limit_margin
 from rrs_pin.mechanisms.rrs.design import Design
 from rrs_pin.mechanisms.rrs.geometry import (
     Mode,
-    rotation_matrix,
-    secondary_coordinates,
     sphere_angles,
 )
-from rrs_pin.mechanisms.rrs.kinematics import jacobians
+from rrs_pin.mechanisms.rrs.kinematics import matrices_ab
 
 __all__ = ["pose_flags", "pose_flags_and_matrices"]
 
@@ -38,7 +36,7 @@ def pose_flags_and_matrices(
     design: Design, x: FloatArray, mode: Mode = "default"
 ) -> tuple[SampleFlags, FloatArray, FloatArray]:
     """:func:`pose_flags` and the ``A``, ``B`` of eq. (21) (N, 3, 3) they are computed from
-    (:func:`~rrs_pin.mechanisms.rrs.kinematics.jacobians`), in one pass."""
+    (:func:`~rrs_pin.mechanisms.rrs.kinematics.matrices_ab`), in one pass."""
     xx = np.asarray(x, dtype=float).reshape(-1, 3)
     n = xx.shape[0]
     sphere = np.full(n, np.nan)
@@ -50,12 +48,11 @@ def pose_flags_and_matrices(
     scale = np.array([1.0, 1.0, design.r])
     for c0 in range(0, n, _CHUNK):
         s = slice(c0, min(n, c0 + _CHUNK))
-        j = jacobians(design, xx[s, 0], xx[s, 1], xx[s, 2], mode=mode)
+        j = matrices_ab(design, xx[s, 0], xx[s, 1], xx[s, 2], mode=mode)
         big_a[s], big_b[s] = j.A, j.B
         closed = np.all(np.isfinite(j.q), axis=-1)
-        rot = rotation_matrix(xx[s, 0], xx[s, 1], _gamma(design, xx[s]))
         with np.errstate(invalid="ignore"):
-            th = np.max(sphere_angles(design, j.u, rot), axis=-1)
+            th = np.max(sphere_angles(design, j.u, j.rotation), axis=-1)
         sphere[s] = np.where(closed, th, np.nan)
         margin[s] = np.where(closed, np.min(joint_limit_margin(design, j.q), axis=-1), np.nan)
         a_s = j.A * scale
@@ -70,7 +67,3 @@ def pose_flags_and_matrices(
             sb = np.min(np.abs(np.sin(j.u - j.q)), axis=-1)
             cond_b[s] = np.where(closed, 1.0 / sb, np.inf)
     return SampleFlags(sphere, margin, cond_a, cond_b, float(design.theta0)), big_a, big_b
-
-
-def _gamma(design: Design, x: FloatArray) -> FloatArray:
-    return secondary_coordinates(design, x[:, 0], x[:, 1])[2]

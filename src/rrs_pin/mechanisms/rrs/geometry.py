@@ -8,6 +8,7 @@ returning masks.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Literal, NamedTuple
 
@@ -305,21 +306,21 @@ def igm_array(
     return IGMResult(q, u, x, y, gamma, sphere_angle, disc, reachable, within, in_cone)
 
 
-def _leg_trig(design: Design) -> tuple[FloatArray, FloatArray]:
+@functools.lru_cache(maxsize=64)
+def _leg_constants(design: Design) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``cos δ_i``, ``sin δ_i`` and the (4, 6) weights of ``(P, R[:, 0], R[:, 1], R[:, 2])``:
+    columns ``A_i = P + r R (cos δ_i, sin δ_i, 0)`` then ``R e_i(u0)`` (legs 1-3); read-only,
+    computed once per design (:func:`igm_valid` is called many times on few poses)."""
     d = np.asarray(design.delta, dtype=float)
-    return np.cos(d), np.sin(d)
-
-
-def _leg_weights(design: Design) -> FloatArray:
-    """(4, 6) weights of ``(P, R[:, 0], R[:, 1], R[:, 2])``: columns ``A_i = P + r R
-    (cos δ_i, sin δ_i, 0)`` then ``R e_i(u0)`` (legs 1-3)."""
-    cd, sd = _leg_trig(design)
+    cd, sd = np.cos(d), np.sin(d)
     c0, s0 = math.cos(design.u0), math.sin(design.u0)
     w = np.zeros((4, 6))
     w[0, :3] = 1.0
     w[1, :3], w[2, :3] = design.r * cd, design.r * sd
     w[1, 3:], w[2, 3:], w[3, 3:] = c0 * cd, c0 * sd, -s0
-    return w
+    for v in (cd, sd, w):
+        v.setflags(write=False)
+    return cd, sd, w
 
 
 def igm_valid(
@@ -364,8 +365,8 @@ def igm_valid(
     cols[..., 2, 0] = zz
     # A_i = P + r R (cos δ_i, sin δ_i, 0) and R e_i(u0), e_i(u) = (cos δ cos u, sin δ cos u,
     # −sin u), for the three legs at once (delta_p = delta)
-    pts = (cols.reshape(-1, 4) @ _leg_weights(design)).reshape(*a.shape, 3, 6)  # A_i, R e_i
-    cd, sd = _leg_trig(design)
+    cd, sd, weights = _leg_constants(design)
+    pts = (cols.reshape(-1, 4) @ weights).reshape(*a.shape, 3, 6)  # A_i, R e_i
     ax, ay, zi = pts[..., 0, :3], pts[..., 1, :3], pts[..., 2, :3]
     rho = ax * cd + ay * sd
     dr = rho - design.R

@@ -33,6 +33,7 @@ __all__ = [
     "CoordinateAnalysis",
     "Jacobians",
     "JointMotion",
+    "MatricesAB",
     "coordinate_analysis",
     "coordinate_jacobians",
     "cross3",
@@ -41,6 +42,7 @@ __all__ = [
     "joint_motion",
     "joint_rates",
     "main_rates",
+    "matrices_ab",
     "pose_rate_map",
 ]
 
@@ -183,20 +185,8 @@ def jacobians(
     No exception is raised at singular poses: ``K`` and the maps through it are then inf/NaN
     and ``det_A`` tells why (see :func:`joint_rates` and :func:`main_rates` for raising forms).
     """
-    a, b, zz = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (alpha, beta, z)))
-    sol = igm_array(design, a, b, zz, mode, convention)
-    q, u = sol.q, sol.u
-    pose = platform_pose(design, a, b, zz, convention)
-    rates = pose_rate_map(design, a, b, zz, convention)
-    ra = np.einsum("...jk,ik->...ij", pose.rotation, platform_points(design))
-    a_pts = pose.position[..., None, :] + ra
-    c_pts = crank_tips(design, q)
-    # dA_i/dx = dP/dx + ω × ρa_i = dP/dx − [ρa_i]× dω/dx
-    d_a = rates.position[..., None, :, :] - cross3(
-        ra[..., :, :, None], rates.omega[..., None, :, :], axis=-2
-    )
-    big_a = np.einsum("...ik,...ikj->...ij", a_pts - c_pts, d_a)
-    big_b = design.L * design.l * np.sin(u - q)[..., None] * _UNIT
+    parts = matrices_ab(design, alpha, beta, z, mode, convention)
+    big_a, big_b, q, u, d_a, rates = parts.A, parts.B, parts.q, parts.u, parts.d_a, parts.rates
     a_inv, det_a = inv3(big_a)
     k = a_inv @ big_b
     e_r, _ = leg_frames(design)
@@ -219,6 +209,53 @@ def jacobians(
         q,
         u,
     )
+
+
+class MatricesAB(NamedTuple):
+    """``A`` and ``B`` of eq. (21) with what they are computed from (:func:`matrices_ab`).
+
+    Attributes:
+        A, B: S + (3, 3) (as :class:`Jacobians`).
+        q, u: crank and rod angles [rad], S + (3,).
+        rotation: the platform rotation, S + (3, 3).
+        d_a: ``∂A_i/∂(α, β, Z)``, S + (3, 3, 3).
+        rates: the :class:`PoseRates`.
+    """
+
+    A: FloatArray
+    B: FloatArray
+    q: FloatArray
+    u: FloatArray
+    rotation: FloatArray
+    d_a: FloatArray
+    rates: PoseRates
+
+
+def matrices_ab(
+    design: Design,
+    alpha: ArrayLike,
+    beta: ArrayLike,
+    z: ArrayLike,
+    mode: Mode | tuple[Mode, Mode, Mode] = "default",
+    convention: Convention = "XYZ",
+) -> MatricesAB:
+    """The part of :func:`jacobians` that ``A`` and ``B`` need (no ``K`` and no map through
+    it): for the per-pose flags, which also read the platform rotation."""
+    a, b, zz = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (alpha, beta, z)))
+    sol = igm_array(design, a, b, zz, mode, convention)
+    q, u = sol.q, sol.u
+    pose = platform_pose(design, a, b, zz, convention)
+    rates = pose_rate_map(design, a, b, zz, convention)
+    ra = np.einsum("...jk,ik->...ij", pose.rotation, platform_points(design))
+    a_pts = pose.position[..., None, :] + ra
+    c_pts = crank_tips(design, q)
+    # dA_i/dx = dP/dx + ω × ρa_i = dP/dx − [ρa_i]× dω/dx
+    d_a = rates.position[..., None, :, :] - cross3(
+        ra[..., :, :, None], rates.omega[..., None, :, :], axis=-2
+    )
+    big_a = np.einsum("...ik,...ikj->...ij", a_pts - c_pts, d_a)
+    big_b = design.L * design.l * np.sin(u - q)[..., None] * _UNIT
+    return MatricesAB(big_a, big_b, q, u, pose.rotation, d_a, rates)
 
 
 def main_rates(
