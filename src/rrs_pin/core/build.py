@@ -87,14 +87,13 @@ def with_home(raw: ChainModel, home: ArrayLike | None) -> ChainModel:
         idle_dof=idle_freedoms(model, data, q_home),
     )
     try:
-        y_ref = matrices.matrices_and_basis(model, data, q_home, None)[1]
+        km, y_ref = matrices.matrices_and_basis(model, data, q_home, None)
     except (RrsPinError, np.linalg.LinAlgError, ValueError):
         return model  # computed (and raised) where it is needed
     model = dataclasses.replace(model, y_ref=readonly(y_ref))
-    try:
-        km = matrices.kinematic_matrices(model, data, q_home)
-    except (RrsPinError, np.linalg.LinAlgError, ValueError):
-        return model
+    # The signs at home: kinematic_matrices at q_home would orient Y by y_ref, which is this
+    # Y itself (orthonormal rows: the projection and re-orthonormalisation return it), so
+    # these matrices are its matrices and are not computed twice.
     signs = (matrices.det_sign(km.A), matrices.det_sign(km.B))
     return dataclasses.replace(model, home_signs=signs)
 
