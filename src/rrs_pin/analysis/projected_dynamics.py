@@ -233,8 +233,7 @@ def _pinocchio_core(cc: RrsChainModel, motion: JointMotion) -> _Core:
         tau[j] = rnea(model, data, q_j, vs[j], as_[j])
         # pin 4.1's rnea leaves data.oMi untouched (it works in local frames), so the
         # Jacobians need their own forward pass at q_j
-        jjac(model, data, q_j)
-        joint_jac[j] = data.J
+        joint_jac[j] = jjac(model, data, q_j)  # data.J
     jac = _sphere_jacobian(cc, joint_jac, motion.points)
     act, pas = cc.actuated_v, cc.passive_v
     j_p = jac[:, :, pas]
