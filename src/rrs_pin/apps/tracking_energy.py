@@ -317,8 +317,9 @@ def energy_days(
         margins = PoseMargins(math.nan, math.nan, math.nan, math.nan, 0)
     else:
         margins = margins_of(fl, mats, ideal)
-    sample = (fl if fl is not None else m.flags(x_all)) if flags else None
-    results = _dynamics(m, trajs, mount, days, failed, fl if _same(x_m, x_all) else None)
+    shared = fl if fl is not None and _same(x_m, x_all) else None  # the flags of x_all
+    sample = (shared if shared is not None else m.flags(x_all)) if flags else None
+    results = _dynamics(m, trajs, mount, days, failed, shared)
     qms = []
     for k, (t_k, qm, p) in results.items():
         energy[k] = float(np.sum(0.5 * (p[1:] + p[:-1]) * np.diff(t_k)))
