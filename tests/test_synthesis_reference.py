@@ -208,3 +208,16 @@ def test_inverse_dynamics_returns_the_flags_it_is_given() -> None:
     np.testing.assert_array_equal(given.flags.cond_A, own.flags.cond_A)
     with pytest.raises(ValueError, match="flags of 49 samples"):
         mech.inverse_dynamics(t, x, xd, xdd, flags=mech.flags(x[:49]))
+
+
+def test_singular_values_of_diagonal_stacks_are_lapacks() -> None:
+    from rrs_pin.apps.tracking_energy import _singular_values
+
+    rng = np.random.default_rng(11)
+    d = rng.normal(size=(5000, 3)) * rng.uniform(1e-6, 10.0, size=(5000, 3))
+    d[::7, 1] = 0.0
+    diag = np.zeros((5000, 3, 3))
+    diag[:, [0, 1, 2], [0, 1, 2]] = d
+    full = diag + 1e-3 * rng.normal(size=diag.shape)
+    for m in (diag, full):
+        np.testing.assert_array_equal(_singular_values(m), np.linalg.svd(m, compute_uv=False))

@@ -139,6 +139,16 @@ def pose_margins(
     return margins_of(fl, mats, ideal)
 
 
+def _singular_values(m: FloatArray) -> FloatArray:
+    """Singular values of a stack of matrices (M, r, c), in decreasing order: the sorted
+    ``|diagonal|`` when every matrix is diagonal (the 3-RRS's ``B``: what LAPACK's SVD returns
+    for a diagonal matrix, bit for bit, without one SVD per matrix), else ``numpy``'s SVD."""
+    r, c = m.shape[-2:]
+    if r == c and not np.any(m[:, ~np.eye(r, dtype=bool)]):
+        return -np.sort(-np.abs(np.diagonal(m, axis1=-2, axis2=-1)), axis=-1)
+    return np.asarray(np.linalg.svd(m, compute_uv=False))
+
+
 def margins_of(fl: SampleFlags, mats: Matrices, ideal: bool = False) -> PoseMargins:
     """:class:`PoseMargins` of poses from their flags and matrices (:func:`pose_margins`)."""
     n = fl.n_samples
@@ -151,7 +161,7 @@ def margins_of(fl: SampleFlags, mats: Matrices, ideal: bool = False) -> PoseMarg
         sv = np.full((n, 1), np.nan)
         ok_b = closes & np.all(np.isfinite(big_b), axis=(-2, -1))
         if ok_b.any():
-            sv_b = np.linalg.svd(big_b[ok_b], compute_uv=False)
+            sv_b = _singular_values(big_b[ok_b])
             sv = np.full((n, sv_b.shape[-1]), np.nan)
             sv[ok_b] = sv_b
         inv_b = np.where(closes, np.nan_to_num(sv[:, -1] / sv[:, 0], nan=0.0), 0.0)
