@@ -310,12 +310,14 @@ def energy_days(
             trajs.append((k, commanded_trajectory(m, res, return_time, home_ok=home_ok)))
         except RrsPinError as exc:
             failed.append(f"{d.label}: {exc}")
-    if trajs:  # daily_trajectory's validity check, for every day at once
+    if trajs and m.closed_form:  # daily_trajectory's validity check, every day at once
         valid = m.reachable(np.concatenate([t.x for _, t in trajs]), ideal)
         cuts = np.cumsum([len(t.t) for _, t in trajs])[:-1]
         trajs = [
             (k, t._replace(valid=v)) for (k, t), v in zip(trajs, np.split(valid, cuts), strict=True)
         ]
+    else:  # the generic engine warm-starts Newton along a batch: day by day, as daily_trajectory
+        trajs = [(k, t._replace(valid=m.reachable(t.x, ideal))) for k, t in trajs]
     outside = sum(int(np.count_nonzero(~t.valid)) for _, t in trajs)
     ia, ib = m.coordinates.index("alpha"), m.coordinates.index("beta")
     x_all = np.concatenate([t.x for _, t in trajs]) if trajs else np.zeros((0, m.n_coordinates))
