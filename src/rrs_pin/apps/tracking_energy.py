@@ -35,12 +35,12 @@ from rrs_pin.apps.reachability import (
 from rrs_pin.apps.tracking import TrackingResult
 from rrs_pin.apps.tracking_dynamics import (
     DailyTrajectory,
-    daily_trajectory,
+    commanded_trajectory,
     tracking_dynamics,
     tracking_friction_epsilon,
 )
 from rrs_pin.core.exceptions import RrsPinError
-from rrs_pin.mechanisms.interface import Mechanism, SampleFlags
+from rrs_pin.mechanisms.interface import Matrices, Mechanism, SampleFlags
 from rrs_pin.mechanisms.registry import MechanismLike
 
 __all__ = [
@@ -49,6 +49,7 @@ __all__ = [
     "PoseMargins",
     "day_samples",
     "energy_days",
+    "margins_of",
     "pose_margins",
 ]
 
@@ -134,18 +135,34 @@ def pose_margins(
     b = np.asarray(beta, dtype=float).reshape(-1)
     if a.size == 0:
         return PoseMargins(math.nan, math.nan, math.nan, math.nan, 0)
-    x = pointing_poses(m, a, b, z)
-    fl = m.flags(x)
+    fl, mats = m.flags_and_matrices(pointing_poses(m, a, b, z))
+    return margins_of(fl, mats, ideal)
+
+
+def _singular_values(m: FloatArray) -> FloatArray:
+    """Singular values of a stack of matrices (M, r, c), in decreasing order: the sorted
+    ``|diagonal|`` when every matrix is diagonal (the 3-RRS's ``B``: what LAPACK's SVD returns
+    for a diagonal matrix, bit for bit, without one SVD per matrix), else ``numpy``'s SVD."""
+    r, c = m.shape[-2:]
+    if r == c and not np.any(m[:, ~np.eye(r, dtype=bool)]):
+        return -np.sort(-np.abs(np.diagonal(m, axis1=-2, axis2=-1)), axis=-1)
+    return np.asarray(np.linalg.svd(m, compute_uv=False))
+
+
+def margins_of(fl: SampleFlags, mats: Matrices, ideal: bool = False) -> PoseMargins:
+    """:class:`PoseMargins` of poses from their flags and matrices (:func:`pose_margins`)."""
+    n = fl.n_samples
+    if n == 0:
+        return PoseMargins(math.nan, math.nan, math.nan, math.nan, 0)
     closes = np.isfinite(fl.sphere_angle_max)
-    mats = m.matrices(x)
     big_b = np.asarray(mats.B)
     with np.errstate(invalid="ignore", divide="ignore"):
         inv_a = np.where(closes, np.nan_to_num(1.0 / fl.cond_A, nan=0.0), 0.0)
-        sv = np.full((a.size, 1), np.nan)
+        sv = np.full((n, 1), np.nan)
         ok_b = closes & np.all(np.isfinite(big_b), axis=(-2, -1))
         if ok_b.any():
-            sv_b = np.linalg.svd(big_b[ok_b], compute_uv=False)
-            sv = np.full((a.size, sv_b.shape[-1]), np.nan)
+            sv_b = _singular_values(big_b[ok_b])
+            sv = np.full((n, sv_b.shape[-1]), np.nan)
             sv[ok_b] = sv_b
         inv_b = np.where(closes, np.nan_to_num(sv[:, -1] / sv[:, 0], nan=0.0), 0.0)
         type1 = np.where(closes, np.nan_to_num(1.0 / fl.cond_B, nan=0.0), 0.0)
@@ -158,7 +175,7 @@ def pose_margins(
         float(np.min(type1)),
         float(np.min(inv_a)),
         float(np.min(lim_min)),
-        int(a.size),
+        int(n),
     )
 
 
@@ -256,6 +273,7 @@ def energy_days(
     trajs: list[tuple[int, DailyTrajectory]] = []
     energy = np.full(len(days), np.nan)
     failed: list[str] = []
+    home_ok: bool | None = None
     start = 0
     for k, (d, n) in enumerate(zip(days, sizes, strict=True)):
         sl = slice(start, start + n)
@@ -286,16 +304,34 @@ def energy_days(
             step=float(d.step),
             n_days=1.0,
         )
+        if home_ok is None:  # the same for every day: tested once
+            home_ok = bool(m.reachable(pointing_poses(m, 0.0, 0.0, z), ideal))
         try:
-            trajs.append((k, daily_trajectory(m, res, return_time)))
+            trajs.append((k, commanded_trajectory(m, res, return_time, home_ok=home_ok)))
         except RrsPinError as exc:
             failed.append(f"{d.label}: {exc}")
+    if trajs and m.closed_form:  # daily_trajectory's validity check, every day at once
+        valid = m.reachable(np.concatenate([t.x for _, t in trajs]), ideal)
+        cuts = np.cumsum([len(t.t) for _, t in trajs])[:-1]
+        trajs = [
+            (k, t._replace(valid=v)) for (k, t), v in zip(trajs, np.split(valid, cuts), strict=True)
+        ]
+    else:  # the generic engine warm-starts Newton along a batch: day by day, as daily_trajectory
+        trajs = [(k, t._replace(valid=m.reachable(t.x, ideal))) for k, t in trajs]
     outside = sum(int(np.count_nonzero(~t.valid)) for _, t in trajs)
     ia, ib = m.coordinates.index("alpha"), m.coordinates.index("beta")
     x_all = np.concatenate([t.x for _, t in trajs]) if trajs else np.zeros((0, m.n_coordinates))
-    margins = pose_margins(m, x_all[:, ia], x_all[:, ib], z, ideal)
-    sample = m.flags(x_all) if flags else None
-    results = _dynamics(m, trajs, mount, days, failed)
+    # the flags and matrices of every trajectory sample, once: the margins, the sample flags
+    # and the inverse dynamics (which would compute the flags again) share them
+    x_m = pointing_poses(m, x_all[:, ia], x_all[:, ib], z)
+    fl, mats = m.flags_and_matrices(x_m) if len(x_m) else (None, None)
+    if fl is None or mats is None:
+        margins = PoseMargins(math.nan, math.nan, math.nan, math.nan, 0)
+    else:
+        margins = margins_of(fl, mats, ideal)
+    shared = fl if fl is not None and _same(x_m, x_all) else None  # the flags of x_all
+    sample = (shared if shared is not None else m.flags(x_all)) if flags else None
+    results = _dynamics(m, trajs, mount, days, failed, shared)
     qms = []
     for k, (t_k, qm, p) in results.items():
         energy[k] = float(np.sum(0.5 * (p[1:] + p[:-1]) * np.diff(t_k)))
@@ -311,15 +347,22 @@ def energy_days(
     return EnergyDays(energy, peak, rms, margins, outside, failed, n_ok, sample, eps)
 
 
+def _same(a: FloatArray, b: FloatArray) -> bool:
+    """The two pose arrays hold the same values (the margins' poses are the trajectories')."""
+    return a.shape == b.shape and bool(np.array_equal(a, b))
+
+
 def _dynamics(
     mech: Mechanism,
     trajs: list[tuple[int, DailyTrajectory]],
     mount: Mount,
     days: Sequence[DaySamples],
     failed: list[str],
+    flags: SampleFlags | None = None,
 ) -> dict[int, tuple[FloatArray, FloatArray, FloatArray]]:
-    """``{day index: (t, Q_m, positive power)}``: one inverse-dynamics call for all days, and
-    day by day when it fails (to name the failing days)."""
+    """``{day index: (t, Q_m, positive power)}``: one inverse-dynamics call for all days
+    (given ``flags``, the flags of all their samples), and day by day when it fails (to name
+    the failing days)."""
     if not trajs:
         return {}
     out: dict[int, tuple[FloatArray, FloatArray, FloatArray]] = {}
@@ -342,7 +385,7 @@ def _dynamics(
         False,
     )
     try:
-        dyn = tracking_dynamics(mech, joined, mount)
+        dyn = tracking_dynamics(mech, joined, mount, flags=flags)
     except RrsPinError:
         for k, t in trajs:
             try:

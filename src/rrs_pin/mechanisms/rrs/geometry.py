@@ -8,6 +8,7 @@ returning masks.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Literal, NamedTuple
 
@@ -32,6 +33,7 @@ __all__ = [
     "guiding_points",
     "igm",
     "igm_array",
+    "igm_valid",
     "leg_frames",
     "leg_modes",
     "platform_points",
@@ -302,6 +304,94 @@ def igm_array(
         within = within_joint_limits(q, design.q_min, design.q_max)
         in_cone = sphere_angle <= design.theta0
     return IGMResult(q, u, x, y, gamma, sphere_angle, disc, reachable, within, in_cone)
+
+
+@functools.lru_cache(maxsize=64)
+def _leg_constants(design: Design) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``cos δ_i``, ``sin δ_i`` and the (4, 6) weights of ``(P, R[:, 0], R[:, 1], R[:, 2])``:
+    columns ``A_i = P + r R (cos δ_i, sin δ_i, 0)`` then ``R e_i(u0)`` (legs 1-3); read-only,
+    computed once per design (:func:`igm_valid` is called many times on few poses)."""
+    d = np.asarray(design.delta, dtype=float)
+    cd, sd = np.cos(d), np.sin(d)
+    c0, s0 = math.cos(design.u0), math.sin(design.u0)
+    w = np.zeros((4, 6))
+    w[0, :3] = 1.0
+    w[1, :3], w[2, :3] = design.r * cd, design.r * sd
+    w[1, 3:], w[2, 3:], w[3, 3:] = c0 * cd, c0 * sd, -s0
+    for v in (cd, sd, w):
+        v.setflags(write=False)
+    return cd, sd, w
+
+
+def igm_valid(
+    design: Design, alpha: ArrayLike, beta: ArrayLike, z: ArrayLike, ideal: bool = False
+) -> NDArray[np.bool_]:
+    """``igm_array(design, alpha, beta, z).valid(ideal)`` (default mode, XYZ angles) with only
+    what the validity needs, written out per matrix element: the same formulas in fewer numpy
+    calls, for the searches that test a few poses many times (radial bisections, spline
+    checks). The two agree except on poses within rounding of a boundary (a test compares
+    them).
+
+    Args:
+        design: the mechanism.
+        alpha, beta, z: main coordinates [rad, rad, m]; broadcast together to shape S.
+        ideal: skip the spherical-joint cone test.
+
+    Returns:
+        Pose validity, shape S.
+    """
+    a, b, zz = (np.asarray(v, dtype=float) for v in (alpha, beta, z))
+    if not a.shape == b.shape == zz.shape:
+        a, b, zz = np.broadcast_arrays(a, b, zz)
+    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
+    r, big_l = design.r, design.L
+    # secondary coordinates (as secondary_coordinates, XYZ) and R = Rx(α) Ry(β) Rz(γ)
+    sasb = sa * sb
+    g = ca + cb
+    n = np.hypot(sasb, g)
+    cg, sg = g / n, -sasb / n
+    cols = np.empty((*a.shape, 3, 4))  # rows x, y, z: (P, R[:, 0], R[:, 1], R[:, 2])
+    cols[..., 0, 1] = cb * cg
+    cols[..., 0, 2] = -cb * sg
+    cols[..., 0, 3] = sb
+    cols[..., 1, 1] = sasb * cg + ca * sg
+    cols[..., 1, 2] = ca * cg - sasb * sg
+    cols[..., 1, 3] = -sa * cb
+    cols[..., 2, 1] = sa * sg - ca * sb * cg
+    cols[..., 2, 2] = ca * sb * sg + sa * cg
+    cols[..., 2, 3] = ca * cb
+    cols[..., 0, 0] = 0.5 * r * ((cb - ca) * cg + sasb * sg)
+    cols[..., 1, 0] = -r * cols[..., 1, 1]
+    cols[..., 2, 0] = zz
+    # A_i = P + r R (cos δ_i, sin δ_i, 0) and R e_i(u0), e_i(u) = (cos δ cos u, sin δ cos u,
+    # −sin u), for the three legs at once (delta_p = delta)
+    cd, sd, weights = _leg_constants(design)
+    pts = (cols.reshape(-1, 4) @ weights).reshape(*a.shape, 3, 6)  # A_i, R e_i
+    ax, ay, zi = pts[..., 0, :3], pts[..., 1, :3], pts[..., 2, :3]
+    rho = ax * cd + ay * sd
+    dr = rho - design.R
+    qa = (2.0 * big_l) * dr
+    qb = (-2.0 * big_l) * zi
+    qc = (design.l**2 - big_l**2) - dr * dr - zi * zi
+    n2 = qa * qa + qb * qb
+    disc = n2 - qc * qc
+    ok = disc >= 0.0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        psi = np.arccos(np.where(ok, np.clip(qc / np.sqrt(n2), -1.0, 1.0), np.nan))
+        q = wrap_angle(np.arctan2(qb, qa) - psi)
+        ok &= within_joint_limits(q, design.q_min, design.q_max)
+        if not ideal:
+            # cos q, sin q of q = atan2(b, a) − acos(c/√(a² + b²)) (sin ψ = √Δ/√(a² + b²)),
+            # then the rod direction (cos u, sin u) and cos θ_i, without the angles
+            root = np.sqrt(disc)
+            cq = (qa * qc + qb * root) / n2
+            sq = (qb * qc - qa * root) / n2
+            rx = (design.R - rho) - big_l * cq  # (cos u, sin u) ∝ (rx, rz)
+            rz = zi - big_l * sq
+            re0 = pts[..., 3:]
+            cos_t = rx * (cd * re0[..., 0, :] + sd * re0[..., 1, :]) - rz * re0[..., 2, :]
+            ok &= cos_t / np.hypot(rx, rz) >= math.cos(design.theta0)
+    return np.asarray(np.all(ok, axis=-1))
 
 
 class IGMSolution(NamedTuple):
