@@ -46,7 +46,9 @@ __all__ = [
     "ChainRegressor",
     "FrictionCoefficients",
     "base_parameters",
+    "base_parameters_of",
     "chain_regressor",
+    "closest_map",
     "consistent_map",
     "friction_drive",
     "friction_names",
@@ -254,16 +256,31 @@ def base_parameters(
     """
     n_par = 10 * (cc.model.njoints - 1)
     w = chain_regressor(cc, _random_motion(cc.design, n_states, seed)).W.reshape(-1, n_par)
+    return base_parameters_of(w, _priority(cc.model), standard_names(cc.model), rtol)
+
+
+def base_parameters_of(
+    w: FloatArray, order: list[int], names_std: list[str], rtol: float = 1e-8
+) -> BaseParameters:
+    """Base parameters of a stacked regressor ``w`` (rows, P) of any chain.
+
+    Args:
+        w: the projected regressor ``Gᵀ Y`` of random states, stacked.
+        order: the standard-parameter indices in order of priority (the independent columns
+            are chosen greedily in this order, so that each base parameter leads with the
+            most physical standard parameter).
+        names_std: names of the standard parameters.
+        rtol: a pivot ``|R_kk| ≤ rtol |R_00|`` ends the rank.
+    """
+    n_par = w.shape[1]
     scale = np.linalg.norm(w, axis=0)
     used = scale > rtol * scale.max()
     w_n = np.where(used, w / np.where(used, scale, 1.0), 0.0)
     # the rank from the pivoted QR; the choice of the independent columns greedy in the
-    # priority order of _priority (platform, then cranks, then rods), so that each base
-    # parameter leads with the most physical standard parameter
+    # priority order, so that each base parameter leads with the most physical standard one
     _, r_piv, _ = scipy.linalg.qr(w_n, mode="economic", pivoting=True)
     d_piv = np.abs(np.diag(r_piv))
     rank = int(np.sum(d_piv > rtol * d_piv[0]))
-    order = _priority(cc.model)
     _, r_ord = scipy.linalg.qr(w_n[:, order], mode="economic")
     d_ord = np.abs(np.diag(r_ord))
     keep = d_ord > np.sqrt(rtol) * d_piv[0]
@@ -279,7 +296,6 @@ def base_parameters(
     k_map = np.zeros((rank, w.shape[1]))
     k_map[np.arange(rank), ind] = 1.0
     k_map[:, dep] = beta
-    names_std = standard_names(cc.model)
     names, meanings = [], []
     for k in range(rank):
         terms = [names_std[ind[k]]]
@@ -480,6 +496,11 @@ def consistent_map(design: Design, k_map: FloatArray, pi_nom: FloatArray) -> Flo
     parameter that combines the platform mass and the rods' inertias moves each in proportion
     to its own size, not the one with the largest coefficient.
     """
-    s2 = parameter_scale(design, pi_nom) ** 2
+    return closest_map(k_map, parameter_scale(design, pi_nom))
+
+
+def closest_map(k_map: FloatArray, scale: FloatArray) -> FloatArray:
+    """:func:`consistent_map` of any chain, with its parameter scales ``s_k``."""
+    s2 = scale**2
     ks = k_map * s2
     return np.asarray(ks.T @ np.linalg.inv(ks @ k_map.T))

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -53,11 +54,12 @@ from rrs_pin.analysis.ident_checks import (
 from rrs_pin.analysis.ident_data import IdentificationDataError, IdentificationWarning, PreparedData
 from rrs_pin.analysis.ident_physical import physical_parameters
 from rrs_pin.analysis.ident_regressor import (
+    BaseParameters,
     FrictionCoefficients,
     base_parameters,
     chain_regressor,
+    closest_map,
     coefficients_to_vector,
-    consistent_map,
     friction_names,
     friction_regressor,
     joint_loads,
@@ -77,8 +79,12 @@ from rrs_pin.mechanisms.rrs.kinematics import joint_motion
 from rrs_pin.mechanisms.rrs.model import RrsChainModel
 
 __all__ = [
+    "FitOutcome",
+    "FitProblem",
     "IdentificationResult",
     "IdentifiedModel",
+    "check_moving",
+    "fit_parameters",
     "identified_dynamics",
     "identified_trajectory_dynamics",
     "identify",
@@ -137,21 +143,63 @@ OFFSET_ITERATIONS = 4
 """Load iterations of the offset test's augmented fit."""
 
 
+@dataclass(frozen=True, eq=False)
+class FitProblem:
+    """What the estimation needs of a mechanism, whatever its structure.
+
+    Attributes:
+        w_b: base-parameter regressor (N, n, nb) along the record.
+        phi_of: standard parameters π → friction regressor (N, n, F) at the loads of π.
+        base: the base parameters (``K``, names, meanings).
+        pi_nom: nominal standard parameters (P,); scale: their scales (P,)
+            (:func:`~rrs_pin.analysis.ident_regressor.parameter_scale`).
+        theta_nom: nominal friction parameters (F,); friction_names: their names.
+        standard_names: names of the standard parameters.
+        qd: actuated rates (N, n) (the static and dead-channel tests).
+    """
+
+    w_b: FloatArray
+    phi_of: Callable[[FloatArray], FloatArray]
+    base: BaseParameters
+    pi_nom: FloatArray
+    scale: FloatArray
+    theta_nom: FloatArray
+    friction_names: list[str]
+    standard_names: list[str]
+    qd: FloatArray
+
+
+@dataclass(frozen=True, eq=False)
+class FitOutcome:
+    """The estimate of :func:`fit_parameters` (base then friction parameters).
+
+    Attributes:
+        values, std: estimates and standard deviations; covariance: of both.
+        standard: standard parameters consistent with the base ones (physical).
+        fixed: names of the parameters kept nominal; fit: the statistics of the JSON's ``fit``.
+        tau_fit, tau_nominal: the model's and the nominal prediction of the record (N, n).
+    """
+
+    values: FloatArray
+    std: FloatArray
+    covariance: FloatArray
+    standard: FloatArray
+    fixed: list[str]
+    fit: dict[str, Any]
+    tau_fit: FloatArray
+    tau_nominal: FloatArray
+
+
 def _offsets(
-    design: Design,
+    prob: FitProblem,
     data: PreparedData,
-    reg: Any,
-    w_b: FloatArray,
-    x_nom: FloatArray,
     fixed: NDArray[np.intp],
     free: NDArray[np.intp],
+    x_nom: FloatArray,
     sigma: FloatArray,
     lag: int,
-    pi: FloatArray,
     k_pinv: FloatArray,
     pb_nom: FloatArray,
-    pi_nom: FloatArray,
-    per_joint: bool,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Torque offsets fitted with the parameters, the friction loads iterated with them.
 
@@ -161,18 +209,15 @@ def _offsets(
     :func:`~rrs_pin.analysis.ident_checks.torque_offsets`.
     """
     nb = len(pb_nom)
-    pi_o = pi_nom.copy()
-    b = sb = np.zeros(3)
+    pi_o = prob.pi_nom.copy()
+    b = sb = np.zeros(data.tau.shape[1])
     for _ in range(OFFSET_ITERATIONS):
-        vv, hh, _ = reactions(design, reg, pi_o)
-        m_cr = pi_o.reshape(-1, 10)[[0, 2, 4], 0]
-        loads = joint_loads(design, reg.u, vv, hh, np.maximum(m_cr, 0.0))
-        a_full = np.concatenate([w_b, friction_regressor(design, reg, loads, per_joint)], -1)
+        a_full = np.concatenate([prob.w_b, prob.phi_of(pi_o)], -1)
         rhs = data.tau - a_full[..., fixed] @ x_nom[fixed]
         x_free, b, sb = offset_fit(a_full[..., free], rhs, sigma, data.segment, lag)
         x = x_nom.copy()
         x[free] = x_free
-        pi_o = pi_nom + k_pinv @ (x[:nb] - pb_nom)
+        pi_o = prob.pi_nom + k_pinv @ (x[:nb] - pb_nom)
     return b, sb, data.tau
 
 
@@ -196,67 +241,124 @@ def identify(
     Raises:
         IdentificationDataError: a static record or fewer equations than parameters.
     """
-    peak_rate = float(np.max(np.abs(data.xd[:, :2]))) if data.n_samples else 0.0
     mo = joint_motion(design, data.x, data.xd, data.xdd)
     check_reachable(data.x, mo)
-    if float(np.max(np.abs(mo.qd))) < STATIC_RATE:
+    check_moving(data, mo.qd)
+    cc = RrsChainModel(design, "full")
+    base = base_parameters(cc)
+    pi_nom = standard_parameters(cc.model)
+    reg = chain_regressor(cc, mo)
+
+    def phi_of(pi: FloatArray) -> FloatArray:
+        vv, hh, _ = reactions(design, reg, pi)
+        m_cr = pi.reshape(-1, 10)[[0, 2, 4], 0]  # crank bodies: joints B1, B2, B3
+        loads = joint_loads(design, reg.u, vv, hh, np.maximum(m_cr, 0.0))
+        return friction_regressor(design, reg, loads, per_joint)
+
+    prob = FitProblem(
+        w_b=reg.W[..., base.independent],
+        phi_of=phi_of,
+        base=base,
+        pi_nom=pi_nom,
+        scale=parameter_scale(design, pi_nom),
+        theta_nom=coefficients_to_vector(FrictionCoefficients.from_design(design), per_joint),
+        friction_names=friction_names(per_joint),
+        standard_names=standard_names(cc.model),
+        qd=mo.qd,
+    )
+    out = fit_parameters(prob, data, max_iter, tol, rtol)
+    nb = len(base.names)
+    model = IdentifiedModel(
+        design=design,
+        base_names=list(base.names),
+        base_meanings=list(base.meanings),
+        base_values=out.values[:nb].copy(),
+        base_std=out.std[:nb].copy(),
+        friction_names=prob.friction_names,
+        friction_values=out.values[nb:].copy(),
+        friction_std=out.std[nb:].copy(),
+        per_joint=per_joint,
+        covariance=out.covariance,
+        standard=out.standard,
+        fixed=out.fixed,
+        fit=out.fit,
+    )
+    return IdentificationResult(model, data.t, data.segment, data.tau, out.tau_fit,
+                                out.tau_nominal)  # fmt: skip
+
+
+def check_moving(data: PreparedData, qd: FloatArray) -> None:
+    """Refuse a static record and a dead torque channel (actuated rates ``qd`` (N, n)).
+
+    Raises:
+        IdentificationDataError: the actuators never move faster than :data:`STATIC_RATE`,
+            or a torque channel is constant while its actuator moves.
+    """
+    peak_rate = float(np.max(np.abs(data.xd[:, :2]))) if data.n_samples else 0.0
+    if float(np.max(np.abs(qd))) < STATIC_RATE:
         raise IdentificationDataError(
             f"the record is static (crank rates below {STATIC_RATE} rad/s, platform rates "
             f"{peak_rate:.3g} rad/s): it cannot excite the inertial and friction parameters; "
             "record an exciting trajectory (rrs-pin excite)"
         )
-    dead_channels(data.tau, mo.qd, STATIC_RATE)
-    cc = RrsChainModel(design, "full")
-    base = base_parameters(cc)
-    pi_nom = standard_parameters(cc.model)
-    k_pinv = consistent_map(design, base.K, pi_nom)
-    reg = chain_regressor(cc, mo)
-    w_b = reg.W[..., base.independent]
+    dead_channels(data.tau, qd, STATIC_RATE)
+
+
+def fit_parameters(
+    prob: FitProblem,
+    data: PreparedData,
+    max_iter: int = 30,
+    tol: float = 1e-9,
+    rtol: float = 1e-3,
+) -> FitOutcome:
+    """The estimation of the module docstring on any mechanism's regressors.
+
+    Raises:
+        IdentificationDataError: fewer equations than parameters.
+    """
+    base, pi_nom, w_b = prob.base, prob.pi_nom, prob.w_b
+    k_pinv = closest_map(base.K, prob.scale)
     nb = w_b.shape[-1]
-    f_names = friction_names(per_joint)
-    th_nom = coefficients_to_vector(FrictionCoefficients.from_design(design), per_joint)
+    f_names = prob.friction_names
+    th_nom = prob.theta_nom
     names = base.names + f_names
     pb_nom = base.K @ pi_nom
     x_nom = np.concatenate([pb_nom, th_nom])
     n, tau = data.n_samples, data.tau
+    n_a = tau.shape[1]
 
-    def loads_of(pi: FloatArray) -> Any:
-        vv, hh, _ = reactions(design, reg, pi)
-        m_cr = pi.reshape(-1, 10)[[0, 2, 4], 0]  # crank bodies: joints B1, B2, B3
-        return joint_loads(design, reg.u, vv, hh, np.maximum(m_cr, 0.0))
-
-    phi_nom = friction_regressor(design, reg, loads_of(pi_nom), per_joint)
+    phi_nom = prob.phi_of(pi_nom)
     tau_nominal = w_b @ pb_nom + phi_nom @ th_nom
-    fixed = _unexcited(np.concatenate([w_b, phi_nom], axis=-1).reshape(3 * n, -1), rtol)
+    fixed = _unexcited(np.concatenate([w_b, phi_nom], axis=-1).reshape(n_a * n, -1), rtol)
     free = np.setdiff1d(np.arange(len(names)), fixed)
-    if 3 * n <= free.size:
+    if n_a * n <= free.size:
         raise IdentificationDataError(
-            f"too few samples: {n} samples give {3 * n} equations for {free.size} parameters"
+            f"too few samples: {n} samples give {n_a * n} equations for {free.size} parameters"
         )
     if fixed.size:
         warnings.warn(
             "the data do not excite these parameters (kept at their nominal values): "
             + ", ".join(names[k] for k in fixed),
             IdentificationWarning,
-            stacklevel=2,
+            stacklevel=3,
         )
     est = x_nom.copy()
     pi = pi_nom.copy()
-    sigma = np.ones(3)
+    sigma = np.ones(n_a)
     converged = False
     it = 0
     change = math.inf
     a = np.empty(0)
     for it in range(1, max_iter + 1):
-        phi = friction_regressor(design, reg, loads_of(pi), per_joint)
-        a_full = np.concatenate([w_b, phi], axis=-1)  # (N, 3, P)
+        phi = prob.phi_of(pi)
+        a_full = np.concatenate([w_b, phi], axis=-1)  # (N, n, P)
         rhs = tau - a_full[..., fixed] @ x_nom[fixed]
         a = a_full[..., free] / sigma[None, :, None]
-        sol = np.linalg.lstsq(a.reshape(3 * n, -1), (rhs / sigma).reshape(-1), rcond=None)[0]
+        sol = np.linalg.lstsq(a.reshape(n_a * n, -1), (rhs / sigma).reshape(-1), rcond=None)[0]
         new = x_nom.copy()
         new[free] = sol
         resid = tau - a_full @ new
-        dof = max(1.0, 3 * n - free.size) / (3 * n)
+        dof = max(1.0, n_a * n - free.size) / (n_a * n)
         sigma = np.sqrt(np.mean(resid**2, axis=0) / dof)
         sigma = np.maximum(sigma, 1e-12)
         change = float(np.max(np.abs(new - est) / (np.abs(new) + 1e-6)))
@@ -265,11 +367,11 @@ def identify(
         if change < tol and it > 1:
             converged = True
             break
-    phi = friction_regressor(design, reg, loads_of(pi), per_joint)
+    phi = prob.phi_of(pi)
     a_full = np.concatenate([w_b, phi], axis=-1)
     tau_fit = a_full @ est
     a_w3 = a_full[..., free] / sigma[None, :, None]
-    a_w = a_w3.reshape(3 * n, -1)
+    a_w = a_w3.reshape(n_a * n, -1)
     cov_free = np.linalg.inv(a_w.T @ a_w)
     resid = tau - a_full @ est
     lag = _hac_lag(data)
@@ -283,21 +385,21 @@ def identify(
         f"the identification did not converge: relative parameter change {change:.3g} after "
         f"{it} load iterations (tolerance {tol:g}); the parameters are not a solution"
     ]  # fmt: skip
-    flags += torque_offsets(*_offsets(design, data, reg, w_b, x_nom, fixed, free, sigma, lag,
-                                      pi, k_pinv, pb_nom, pi_nom, per_joint))  # fmt: skip
+    flags += torque_offsets(*_offsets(prob, data, fixed, free, x_nom, sigma, lag, k_pinv,
+                                      pb_nom))  # fmt: skip
     cov_std = k_pinv @ cov[:nb, :nb] @ k_pinv.T
     flags += mass_scale_issues(base.names, est[:nb], std[:nb], pb_nom)
     issues = friction_issues(f_names, est[nb:], std[nb:])
-    issues += standard_issues(standard_names(cc.model), pi, cov_std)
+    issues += standard_issues(prob.standard_names, pi, cov_std)
     rms_unconstrained = float(np.sqrt(np.mean(resid**2)))
-    scale = parameter_scale(design, pi_nom)
+    scale = prob.scale
     phys = physical_parameters(base.K, pi_nom, scale, pi, est, cov, free, names, metric=a_w.T @ a_w)
     for _ in range(PHYSICAL_ITERATIONS if phys.projected else 0):
         # constrained least squares at the loads of the projected parameters, until they settle
-        phi = friction_regressor(design, reg, loads_of(phys.standard), per_joint)
+        phi = prob.phi_of(phys.standard)
         a_full = np.concatenate([w_b, phi], axis=-1)
         rhs = tau - a_full[..., fixed] @ x_nom[fixed]
-        a_w = (a_full[..., free] / sigma[None, :, None]).reshape(3 * n, -1)
+        a_w = (a_full[..., free] / sigma[None, :, None]).reshape(n_a * n, -1)
         ls = x_nom.copy()
         ls[free] = np.linalg.lstsq(a_w, (rhs / sigma).reshape(-1), rcond=None)[0]
         pi_ls = pi_nom + k_pinv @ (ls[:nb] - pb_nom)
@@ -311,7 +413,7 @@ def identify(
     if phys.completed:
         est = np.concatenate([phys.base, phys.friction])
         pi = phys.standard
-        phi = friction_regressor(design, reg, loads_of(pi), per_joint)
+        phi = prob.phi_of(pi)
         a_full = np.concatenate([w_b, phi], axis=-1)
         tau_fit = a_full @ est
         resid = tau - tau_fit
@@ -328,12 +430,12 @@ def identify(
             "torque constants and gear ratios"
         )
     for text in flags:
-        warnings.warn(text, IdentificationWarning, stacklevel=2)
-    a_s = a_full[..., free].reshape(3 * n, -1)
+        warnings.warn(text, IdentificationWarning, stacklevel=3)
+    a_s = a_full[..., free].reshape(n_a * n, -1)
     scale = np.linalg.norm(a_s, axis=0)
     fit = {
         "samples": n,
-        "equations": 3 * n,
+        "equations": n_a * n,
         "parameters_identified": int(free.size),
         "iterations": it,
         "converged": converged,
@@ -353,19 +455,4 @@ def identify(
         "physical": phys.summary() | {"rms_residual_unconstrained_Nm": rms_unconstrained},
         "flags": flags,
     }
-    model = IdentifiedModel(
-        design=design,
-        base_names=list(base.names),
-        base_meanings=list(base.meanings),
-        base_values=est[:nb].copy(),
-        base_std=std[:nb].copy(),
-        friction_names=f_names,
-        friction_values=est[nb:].copy(),
-        friction_std=std[nb:].copy(),
-        per_joint=per_joint,
-        covariance=cov,
-        standard=pi,
-        fixed=[names[k] for k in fixed],
-        fit=fit,
-    )
-    return IdentificationResult(model, data.t, data.segment, tau, tau_fit, tau_nominal)
+    return FitOutcome(est, std, cov, pi, [names[k] for k in fixed], fit, tau_fit, tau_nominal)

@@ -19,6 +19,8 @@ The pipeline along a motion of the main coordinates is :mod:`rrs_pin.core.motion
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
@@ -32,9 +34,12 @@ from rrs_pin.core.model import ChainModel, FloatArray
 from rrs_pin.core.task import frame_jacobian
 
 __all__ = [
+    "FrictionEntry",
     "check_idle_balance",
     "closure_forces_as_external",
     "friction_efforts",
+    "friction_entries",
+    "friction_rates",
     "idle_directions",
     "inverse_dynamics",
     "joint_axis",
@@ -180,6 +185,68 @@ def joint_axis(jm: pin.JointModel) -> FloatArray:
     return np.asarray(jm.extract().axis, dtype=float)
 
 
+class FrictionEntry(NamedTuple):
+    """One joint or closure that carries friction (:func:`friction_entries`).
+
+    Attributes:
+        kind: ``"across"`` (a 1-dof revolute or prismatic joint: the load is the force across
+            its axis), ``"force"`` (a spherical tree joint: the load is its force) or
+            ``"closure"`` (a ``"3d"`` closure: the load is its closure force).
+        index: the joint id, or the closure index.
+        friction: the joint's friction data.
+        eps: its Coulomb smoothing [rad/s or m/s].
+    """
+
+    kind: str
+    index: int
+    friction: JointFriction
+    eps: float
+
+    @property
+    def arm(self) -> float:
+        """``d/2`` of a pin or ball [m] (1 for a slider): the Coulomb effort is
+        ``μ_j · arm · F``."""
+        return 0.5 * self.friction.d if self.friction.d is not None else 1.0
+
+
+def friction_entries(model: ChainModel, friction: FrictionSpec) -> list[FrictionEntry]:
+    """The joints and closures of ``model`` that carry friction under ``friction``, in the
+    order :func:`friction_efforts` sums them (tree joints by id, then the closures)."""
+    pm = model.pinocchio
+    out = []
+    for jid in range(1, pm.njoints):
+        jf = friction.joint(str(pm.names[jid]))
+        if jf is None:
+            continue
+        jm = pm.joints[jid]
+        short = jm.shortname()
+        eps = jf.eps if jf.eps is not None else friction.eps
+        if jm.nv == 1 and short.startswith(("JointModelR", "JointModelP")):
+            out.append(FrictionEntry("across", jid, jf, eps))
+        elif short.startswith("JointModelSpherical"):
+            out.append(FrictionEntry("force", jid, jf, eps))
+    for k, cl in enumerate(model.spec.closures):
+        jf = friction.closures[k] if friction.closures else None
+        if jf is None or cl.kind != "3d":
+            continue
+        out.append(FrictionEntry("closure", k, jf, jf.eps if jf.eps is not None else friction.eps))
+    return out
+
+
+def friction_rates(
+    model: ChainModel, data: ClosedChainData, entry: FrictionEntry, v: FloatArray, g: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """``(w, ∂w/∂q̇_a)`` of a friction entry at the placements in ``data``: the joint's
+    relative rate and its map from the actuated rates (``v = G q̇_a``)."""
+    if entry.kind == "closure":
+        fa, fb = model.closure_frames[entry.index]
+        jw = (frame_jacobian(model, data, fa) - frame_jacobian(model, data, fb))[3:]
+        return jw @ v, jw @ g
+    jm = model.pinocchio.joints[entry.index]
+    iv, nv = jm.idx_v, jm.nv
+    return v[iv : iv + nv], g[iv : iv + nv]
+
+
 def friction_efforts(
     model: ChainModel,
     data: ClosedChainData,
@@ -205,35 +272,20 @@ def friction_efforts(
     pin.rnea(pm, data.data, q, zeros, zeros, fext)
     qf = np.zeros(model.n_actuated)
     power = 0.0
-
-    def add(w: FloatArray, dw: FloatArray, jf: JointFriction, load: float) -> None:
-        nonlocal qf, power
-        eps = jf.eps if jf.eps is not None else friction.eps
-        coef = jf.effective_mu * 0.5 * jf.d if jf.d is not None else jf.effective_mu
-        m_f = -(jf.c * w + coef * load * w / np.sqrt(float(w @ w) + eps * eps))
+    for entry in friction_entries(model, friction):
+        w, dw = friction_rates(model, data, entry, v, g)
+        if entry.kind == "closure":
+            load = float(np.linalg.norm(lam[model.rows[entry.index]]))  # the kept force rows
+        else:
+            f = data.data.f[entry.index]
+            if entry.kind == "across":
+                axis = joint_axis(pm.joints[entry.index])
+                load = float(np.linalg.norm(f.linear - (f.linear @ axis) * axis))
+            else:
+                load = float(np.linalg.norm(f.linear))
+        jf = entry.friction
+        coef = jf.effective_mu * entry.arm
+        m_f = -(jf.c * w + coef * load * w / np.sqrt(float(w @ w) + entry.eps**2))
         qf -= dw.T @ m_f
         power += float(m_f @ w)
-
-    for jid in range(1, pm.njoints):
-        jf = friction.joint(str(pm.names[jid]))
-        if jf is None:
-            continue
-        jm = pm.joints[jid]
-        short = jm.shortname()
-        iv = jm.idx_v
-        f = data.data.f[jid]
-        if jm.nv == 1 and short.startswith(("JointModelR", "JointModelP")):
-            axis = joint_axis(jm)
-            across = f.linear - (f.linear @ axis) * axis
-            add(v[iv : iv + 1], g[iv : iv + 1], jf, float(np.linalg.norm(across)))
-        elif short.startswith("JointModelSpherical"):
-            add(v[iv : iv + 3], g[iv : iv + 3], jf, float(np.linalg.norm(f.linear)))
-    for k, (cl, (fa, fb), rows) in enumerate(
-        zip(model.spec.closures, model.closure_frames, model.rows, strict=True)
-    ):
-        jf = friction.closures[k] if friction.closures else None
-        if jf is None or cl.kind != "3d":
-            continue
-        jw = (frame_jacobian(model, data, fa) - frame_jacobian(model, data, fb))[3:]
-        add(jw @ v, jw @ g, jf, float(np.linalg.norm(lam[rows])))  # the kept force rows
     return qf, power
