@@ -77,15 +77,18 @@ class FourierTrajectory(Trajectory):
         if int(periods) != periods or periods < 1:
             raise ValueError(f"periods must be a positive integer, got {periods!r}")
         f = np.array(free, dtype=float)
-        if f.ndim != 3 or f.shape[0] != 3 or f.shape[2] != 2:
-            raise ValueError(f"free coefficients must have shape (3, H - 1, 2), got {f.shape}")
+        c = np.array(centre, dtype=float).reshape(-1)
+        if f.ndim != 3 or f.shape[0] != c.size or f.shape[2] != 2:
+            raise ValueError(
+                f"free coefficients must have shape ({c.size}, H - 1, 2), got {f.shape}"
+            )
         self.period = float(period)
-        self.centre = np.array(centre, dtype=float).reshape(3)
+        self.centre = c
         self.periods = int(periods)
         h = f.shape[1] + 1
         ls = np.arange(2, h + 1, dtype=float)
-        a = np.zeros((3, h))
-        b = np.zeros((3, h))
+        a = np.zeros((c.size, h))
+        b = np.zeros((c.size, h))
         a[:, 1:], b[:, 1:] = f[:, :, 0], f[:, :, 1]
         a[:, 0] = -(a[:, 1:] @ ls)
         b[:, 0] = -(b[:, 1:] @ ls**2)

@@ -40,7 +40,7 @@ import io
 import math
 import os
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -61,7 +61,9 @@ __all__ = [
     "Record",
     "parse_column_map",
     "prepare_records",
+    "prepare_with_dgm",
     "read_record",
+    "record_columns",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -93,7 +95,12 @@ class Record:
     name: str = "record"
 
 
-def parse_column_map(text: str | None) -> dict[str, str]:
+def record_columns(n: int = 3) -> tuple[str, ...]:
+    """Standard columns of a record of ``n`` actuated joints: ``t, q1..qn, tau1..taun``."""
+    return ("t", *(f"q{i + 1}" for i in range(n)), *(f"tau{i + 1}" for i in range(n)))
+
+
+def parse_column_map(text: str | None, names: Sequence[str] = COLUMNS) -> dict[str, str]:
     """``"t=time,q1=enc1"`` → ``{"t": "time", "q1": "enc1"}`` (standard name = file name).
 
     Raises:
@@ -106,16 +113,26 @@ def parse_column_map(text: str | None) -> dict[str, str]:
         if "=" not in item:
             raise IdentificationDataError(f"column map entry {item!r} is not NAME=COLUMN")
         key, val = (s.strip() for s in item.split("=", 1))
-        if key not in COLUMNS:
+        if key not in names:
             raise IdentificationDataError(
-                f"column map: unknown name {key!r} (the names are {', '.join(COLUMNS)})"
+                f"column map: unknown name {key!r} (the names are {', '.join(names)})"
             )
         out[key] = val
     return out
 
 
-def read_record(path: str | os.PathLike[str], columns: Mapping[str, str] | None = None) -> Record:
+def read_record(
+    path: str | os.PathLike[str],
+    columns: Mapping[str, str] | None = None,
+    actuated: Sequence[str] | None = None,
+) -> Record:
     """Read a measurement CSV (header row; empty cells or ``nan`` are missing values).
+
+    Args:
+        columns: file column of a standard name (:func:`record_columns`).
+        actuated: the actuated joint names of a mechanism (None: the 3-RRS's ``q1..q3``):
+            its angle (or position) columns are ``q1..qn`` or the joint names, its efforts
+            ``tau1..taun`` or ``tau_<joint>``.
 
     Raises:
         IdentificationDataError: unreadable file, missing columns, non-numbers, too few rows,
@@ -134,7 +151,22 @@ def read_record(path: str | os.PathLike[str], columns: Mapping[str, str] | None 
     if not rows:
         raise IdentificationDataError(f"{p}: the file is empty")
     header = [h.strip() for h in rows[0]]
-    cmap = {k: (columns or {}).get(k, k) for k in COLUMNS}
+    names = COLUMNS if actuated is None else record_columns(len(actuated))
+    cmap = {k: (columns or {}).get(k, k) for k in names}
+    if actuated is not None:
+        n = len(actuated)
+        for i, joint in enumerate(actuated):  # the joint names, when the file uses them
+            for std, alias in ((f"q{i + 1}", joint), (f"tau{i + 1}", f"tau_{joint}")):
+                if std not in (columns or {}) and std not in header and alias in header:
+                    cmap[std] = alias
+        extra = [h for h in header if h not in cmap.values() and _is_effort_or_angle(h)]
+        if extra:
+            raise IdentificationDataError(
+                f"{p}: column(s) {', '.join(extra)} beyond the {n} actuated joints "
+                f"{', '.join(actuated)} of the mechanism: a record has t, one angle (or "
+                f"position) and one effort column per actuated joint ({', '.join(names)}, or "
+                "the joint names and tau_<joint>)"
+            )
     missing = [
         f"{k}" + (f" (as {v!r})" if v != k else "") for k, v in cmap.items() if v not in header
     ]
@@ -143,8 +175,8 @@ def read_record(path: str | os.PathLike[str], columns: Mapping[str, str] | None 
             f"{p}: missing column(s) {', '.join(missing)}; found {', '.join(header)} "
             "(map other names with --columns t=time,q1=...)"
         )
-    idx = [header.index(cmap[k]) for k in COLUMNS]
-    values = np.full((len(rows) - 1, len(COLUMNS)), np.nan)
+    idx = [header.index(cmap[k]) for k in names]
+    values = np.full((len(rows) - 1, len(names)), np.nan)
     for i, row in enumerate(rows[1:]):
         for j, col in enumerate(idx):
             cell = row[col].strip() if col < len(row) else ""
@@ -154,7 +186,7 @@ def read_record(path: str | os.PathLike[str], columns: Mapping[str, str] | None 
                 values[i, j] = float(cell)
             except ValueError:
                 raise IdentificationDataError(
-                    f"{p}: row {i + 2}, column {cmap[COLUMNS[j]]!r}: not a number: {cell!r}"
+                    f"{p}: row {i + 2}, column {cmap[names[j]]!r}: not a number: {cell!r}"
                 ) from None
     if values.shape[0] < MIN_SAMPLES:
         raise IdentificationDataError(
@@ -170,7 +202,16 @@ def read_record(path: str | os.PathLike[str], columns: Mapping[str, str] | None 
             f"{p}: time is not strictly increasing at row {k + 3} (t = {float(t[k + 1]):.10g} s "
             f"after {float(t[k]):.10g} s)"
         )
-    return Record(t, values[:, 1:4].copy(), values[:, 4:7].copy(), str(p))
+    na = (len(names) - 1) // 2
+    return Record(t, values[:, 1 : 1 + na].copy(), values[:, 1 + na :].copy(), str(p))
+
+
+def _is_effort_or_angle(name: str) -> bool:
+    """A header of the ``q<k>`` / ``tau<k>`` / ``tau_<joint>`` form."""
+    for stem in ("q", "tau"):
+        if name.startswith(stem) and name[len(stem) :].isdigit():
+            return True
+    return name.startswith("tau_")
 
 
 # ----------------------------------------------------------------------------- processing
@@ -272,7 +313,28 @@ def prepare_records(
     """Filter, differentiate, trim and decimate records (steps 1-5 of the module docstring).
 
     Args:
-        design: the mechanism (for the direct geometric model).
+        design: the 3-RRS (for the direct geometric model).
+        records, cutoff, filter_torques: as :func:`prepare_with_dgm`.
+    """
+
+    def dgm(q: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
+        sol = dgm_array(design, q, tol=1e-11)
+        return np.column_stack([sol.alpha, sol.beta, sol.z]), np.asarray(sol.converged)
+
+    return prepare_with_dgm(dgm, records, cutoff, filter_torques)
+
+
+def prepare_with_dgm(
+    dgm: Callable[[FloatArray], tuple[FloatArray, NDArray[np.bool_]]],
+    records: Sequence[Record],
+    cutoff: float = 2.0,
+    filter_torques: bool = False,
+) -> PreparedData:
+    """:func:`prepare_records` of any mechanism, given its direct geometric model.
+
+    Args:
+        dgm: actuated values (N, n) → main coordinates (N, m) and a converged mask (N,),
+            along a record (a solver may warm-start from the previous sample).
         records: measured records.
         cutoff: low-pass cutoff [Hz]; must be below 0.4 × every sample rate.
         filter_torques: low-pass the torques too and decimate (else torques as measured,
@@ -318,18 +380,19 @@ def prepare_records(
                 _note(notes, short[-1] + ": skipped")
                 continue
             y = _hampel(y, rec.name, notes)
-            sol = dgm_array(design, y[:, :3], tol=1e-11)
-            if not np.all(sol.converged):
-                k = int(np.argmax(~sol.converged))
+            na = rec.q.shape[1]
+            x_raw, converged = dgm(y[:, :na])
+            if not np.all(converged):
+                k = int(np.argmax(~converged))
                 raise IdentificationDataError(
                     f"{rec.name}: the crank angles at t = {ts[k]:.6g} s do not assemble the "
                     "mechanism (direct geometric model did not converge): check the angle "
                     "zero and sign (SPEC §2) and the units (rad)"
                 )
             b, a = signal.butter(4, cutoff, fs=fs)
-            x = signal.filtfilt(b, a, np.column_stack([sol.alpha, sol.beta, sol.z]), axis=0)
-            qf = signal.filtfilt(b, a, y[:, :3], axis=0)
-            tauf = signal.filtfilt(b, a, y[:, 3:], axis=0) if filter_torques else y[:, 3:]
+            x = signal.filtfilt(b, a, x_raw, axis=0)
+            qf = signal.filtfilt(b, a, y[:, :na], axis=0)
+            tauf = signal.filtfilt(b, a, y[:, na:], axis=0) if filter_torques else y[:, na:]
             dt = 1.0 / fs
             xd = np.gradient(x, dt, axis=0, edge_order=2)
             xdd = np.gradient(xd, dt, axis=0, edge_order=2)

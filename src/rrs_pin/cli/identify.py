@@ -15,6 +15,8 @@ from rrs_pin.cli._common import (
     check_writable,
     finite_float,
     load_design,
+    load_engine,
+    load_mechanism,
     positive_int,
     print_json,
 )
@@ -151,10 +153,18 @@ def _warned(caught: list[warnings.WarningMessage]) -> list[str]:
     return [str(w.message) for w in caught]
 
 
+def _closed_form(args: argparse.Namespace) -> bool:
+    """The options select the symmetric 3-RRS of the closed forms (the default ``--design``,
+    or a robot that is numerically one): the 3-RRS identification; else any mechanism's."""
+    return load_mechanism(args).chain is None
+
+
 def _identify(args: argparse.Namespace) -> int:
     from rrs_pin.analysis.ident_data import parse_column_map, prepare_records, read_record
     from rrs_pin.analysis.identification import identify
 
+    if not _closed_form(args):
+        return _identify_mechanism(args)
     design = load_design(args)
     out = check_writable(args.out)
     plot_arg = args.plot if args.plot else str(Path(args.out).with_suffix("")) + "_residuals.png"
@@ -214,9 +224,116 @@ def _identify(args: argparse.Namespace) -> int:
     return 0
 
 
+def _identify_mechanism(args: argparse.Namespace) -> int:
+    """``identify`` on any mechanism (:mod:`rrs_pin.analysis.chain_identification`)."""
+    from rrs_pin.analysis.chain_identification import (
+        identify_mechanism,
+        prepare_mechanism_records,
+    )
+    from rrs_pin.analysis.ident_data import parse_column_map, read_record, record_columns
+
+    mech = load_engine(args)
+    out = check_writable(args.out)
+    plot_arg = args.plot if args.plot else str(Path(args.out).with_suffix("")) + "_residuals.png"
+    out, plot_p = check_outputs(out, plot_arg)
+    plot = plot_p if plot_p is not None else Path(plot_arg)
+    cmap = parse_column_map(args.columns, record_columns(mech.n_actuated))
+    with stages("identify", len(args.data) + 3, show_progress(args.json)) as stage:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            records = []
+            for path in args.data:
+                stage(f"read {Path(path).name}")
+                records.append(read_record(path, cmap, actuated=mech.actuated))
+            stage("filter and differentiate")
+            data = prepare_mechanism_records(
+                mech, records, cutoff=args.cutoff, filter_torques=args.filter_torques
+            )
+            stage("least squares and friction loads")
+            res = identify_mechanism(mech, data, per_joint=args.per_joint)
+        model = res.model
+        stage("write")
+        try:
+            model.save(out)
+            from rrs_pin.viz.identification_figures import plot_residuals
+
+            plot_residuals(res, plot)
+        except OSError as exc:
+            raise CliError(f"cannot write output: {exc.strerror or exc}") from None
+    messages = _warned(caught)
+    for m in messages:
+        print(f"warning: {m}", file=sys.stderr)
+    if args.json:
+        print_json({**model.to_dict(), "out": str(out), "plot": str(plot), "warnings": messages})
+        return 0
+    _print_fit(model, out, plot)
+    return 0
+
+
+def _print_fit(model: Any, out: Path, plot: Path) -> None:
+    fit = model.fit
+    print(f"wrote {out} and {plot}")
+    state = "converged" if fit["converged"] else "NOT converged"
+    print(
+        f"{fit['samples']} samples, {fit['parameters_identified']} parameters, "
+        f"{fit['iterations']} load iterations ({state})"
+    )
+    print(
+        f"RMS residual [N·m] = {fit['rms_residual_total_Nm']:.4g} (nominal model: "
+        f"{fit['rms_nominal_error_total_Nm']:.4g}); condition number (scaled) = "
+        f"{fit['condition_number_scaled']:.4g}"
+    )
+    print("base parameters (value ± std = meaning):")
+    for n, mn, v, s in zip(
+        model.base_names, model.base_meanings, model.base_values, model.base_std, strict=True
+    ):
+        print(f"  {n:16s} {v:12.6g} ± {s:.3g}   = {mn}")
+    print("friction (c [N·m·s/rad], mu [-]):")
+    for n, v, s in zip(
+        model.friction_names, model.friction_values, model.friction_std, strict=True
+    ):
+        print(f"  {n:16s} {v:12.6g} ± {s:.3g}")
+
+
+def _excite_mechanism(args: argparse.Namespace) -> int:
+    """``excite`` on any mechanism (:mod:`rrs_pin.analysis.chain_excitation`)."""
+    from rrs_pin.analysis.chain_excitation import design_chain_excitation
+
+    mech = load_engine(args)
+    out = check_writable(args.out)
+    if args.harmonics < 2:
+        raise CliError(
+            "--harmonics must be >= 2 (the first harmonic is fixed by the rest conditions)"
+        )
+    res = design_chain_excitation(
+        mech,
+        period=args.period,
+        harmonics=args.harmonics,
+        periods=args.periods,
+        qd_max=args.qd_max,
+        seed=args.seed,
+    )
+    try:
+        write_text_atomic(out, res.to_csv(args.rate))
+    except OSError as exc:
+        raise CliError(f"cannot write {out}: {exc.strerror or exc}") from None
+    summary: dict[str, Any] = {**res.summary(), "csv": str(out)}
+    if args.json:
+        print_json(summary)
+        return 0
+    print(f"wrote {out} ({res.trajectory.duration:.6g} s at {args.rate:.6g} Hz)")
+    print(
+        f"condition number = {res.condition:.4g} (worst start {res.condition_initial:.4g}); "
+        f"max |qd| = {res.max_qd:.3g}"
+    )
+    return 0
+
+
 def _excite(args: argparse.Namespace) -> int:
     from rrs_pin.analysis.excitation import design_excitation
 
+    if not _closed_form(args):
+        return _excite_mechanism(args)
     design = load_design(args)
     out = check_writable(args.out)
     if args.harmonics < 2:

@@ -4,24 +4,27 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from rrs_pin.analysis.identification import IdentificationResult
 from rrs_pin.viz.figures import pyplot, save_figure
 
 __all__ = ["plot_residuals"]
 
 
-def plot_residuals(result: IdentificationResult, path: str | os.PathLike[str]) -> Path:
+def plot_residuals(result: Any, path: str | os.PathLike[str]) -> Path:
     """Per motor: measured torque, identified and nominal models (top), residuals (bottom).
 
-    Samples are drawn against their index (records have their own clocks).
+    Samples are drawn against their index (records have their own clocks). ``result``: an
+    :class:`~rrs_pin.analysis.identification.IdentificationResult` or any result with the
+    same ``t``, ``tau``, ``tau_fit`` and ``tau_nominal`` (one column per actuator).
     """
     plt = pyplot()
-    fig, axes = plt.subplots(2, 3, figsize=(12, 6), sharex=True)
+    n = result.tau.shape[1]
+    fig, axes = plt.subplots(2, n, figsize=(4 * n, 6), sharex=True, squeeze=False)
     k = np.arange(result.t.size)
-    for i in range(3):
+    for i in range(n):
         ax = axes[0, i]
         ax.plot(k, result.tau[:, i], color="0.6", lw=0.8, label="measured")
         ax.plot(
