@@ -3,9 +3,10 @@
 The same finite Fourier series as the 3-RRS's (:class:`~rrs_pin.analysis.excitation.
 FourierTrajectory`, at rest at the start of every period) in the mechanism's main coordinates
 (its actuated joints when it has no task frame), centred on home. Random seeded coefficients
-(harmonic ``l`` weighted ``1/l``, angles and lengths in the chain's own scale) are scaled down
-until the whole period is in the real-joint workspace (:meth:`Mechanism.reachable`: the loops
-close within the joint limits and the sphere cones, with a margin of the scale) and the
+(harmonic ``l`` weighted ``1/l``, angles and lengths in the chain's own scale) are scaled
+down (by 0.75) until the whole period is in the real-joint workspace
+(:meth:`Mechanism.reachable`: the loops close within the joint limits and the sphere cones,
+with a margin) and the
 actuated rates stay under ``qd_max``; among the starts, the one whose regressor (base
 inertial parameters and per-class friction, columns scaled to unit norm, along one period) is
 best conditioned is kept. No optimiser runs: on a generic chain each evaluation solves the
@@ -132,7 +133,7 @@ def design_chain_excitation(
     ang = np.asarray(mech.angular_coordinates)
     lo, hi = mech.coordinate_bounds()
     ell = float(mech.chain.length_scale)
-    scale = np.where(ang, 0.25, 0.1 * ell)  # first guess: 0.25 rad, a tenth of the size
+    scale = np.where(ang, 0.6, 0.2 * ell)  # first guess: 0.6 rad, a fifth of the size
     t = np.linspace(0.0, period, SAMPLES, endpoint=False)
     fric = chain_friction_model(mech)
     base = chain_base_parameters(mech)
@@ -144,9 +145,9 @@ def design_chain_excitation(
         ls = np.arange(2, harmonics + 1, dtype=float)
         free = rng.normal(0.0, 1.0, (home.size, harmonics - 1, 2)) / ls[None, :, None]
         amp = 1.0
-        for _ in range(12):  # halve the amplitude until the period is feasible
+        for _ in range(16):  # shrink the amplitude until the period is feasible
             evaluations += 1
-            f = free * (amp * scale / max(_peak(free), 1e-12))[:, None, None]
+            f = free * (amp * scale / np.maximum(_peak(free), 1e-12))[:, None, None]
             traj = FourierTrajectory(period, home, f, periods=1)
             mm = traj.evaluate(t)
             dev = mm.x - home
@@ -161,7 +162,7 @@ def design_chain_excitation(
                     if best is None or cond < best[0]:
                         best = (cond, f, peak_qd, (float(np.min(q)), float(np.max(q))))
                     break
-            amp *= 0.5
+            amp *= 0.75
     if best is None:
         raise ExcitationError(
             f"no exciting trajectory of {mech.name} stays in its workspace within "

@@ -193,6 +193,13 @@ class IdentifiedModel:
                 f"{type(data).__name__})"
             )
         try:
+            if data.get("format") == "rrs-pin identified chain model 1":
+                what = data.get("design", {}).get("mechanism", "another mechanism")
+                raise IdentificationDataError(
+                    f"identified on {what}, not on the symmetric 3-RRS: --identified takes a "
+                    "3-RRS identified model only (dynamics, simulate and size with an "
+                    "identified model run on the 3-RRS closed forms)"
+                )
             if data.get("format") != FORMAT:
                 raise IdentificationDataError(
                     f"not an rrs-pin identified model (format {data.get('format')!r})"

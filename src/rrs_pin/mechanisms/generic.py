@@ -45,7 +45,8 @@ class ChainMechanism(Mechanism):
     Args:
         chain: the loaded chain (URDF or MJCF plus loop file).
         name: a label (default: the chain's source name).
-        friction: joint friction data in SPEC §6's form (an object with ``c_R, c_r, c_s,
+        friction: joint friction data: a loop file's (:class:`~rrs_pin.core.loops.
+            FrictionSpec`) or SPEC §6's form (an object with ``c_R, c_r, c_s,
             mu_R, mu_r, mu_s, d_R, d_r, d_s, eps``), or None for none declared.
     """
 
@@ -329,7 +330,7 @@ class ChainMechanism(Mechanism):
             res.Qm,
             flags,
             fric is not None,
-            float(fric.epsilon()) if fric is not None else None,
+            _epsilon(fric) if fric is not None else None,
             res.closure_force,
             res,
         )
@@ -456,6 +457,13 @@ def _gravity_vector(gravity: ArrayLike) -> tuple[float, float, float]:
     if g.shape != (3,) or not np.all(np.isfinite(g)):
         raise ValueError(f"gravity must be 3 finite numbers [m/s^2], got {gravity!r}")
     return (float(g[0]), float(g[1]), float(g[2]))
+
+
+def _epsilon(friction: Any) -> float:
+    """The Coulomb smoothing of a design's friction (``epsilon()``) or a loop file's
+    (``eps``) [rad/s]."""
+    eps = getattr(friction, "epsilon", None)
+    return float(eps() if callable(eps) else friction.eps)
 
 
 def with_epsilon(friction: Any, epsilon: float) -> Any:

@@ -268,4 +268,5 @@ def load(
             fast.name = label
             return fast
     base = rrs_base if rrs_base is not None else RrsDesign.paper()
-    return ChainMechanism(chain, label, base.friction)
+    # the loop file's joint friction when it declares one, else the 3-RRS design's SPEC §6 data
+    return ChainMechanism(chain, label, chain.friction if chain.has_friction else base.friction)
