@@ -138,7 +138,7 @@ def design_chain_excitation(
     fric = chain_friction_model(mech)
     base = chain_base_parameters(mech)
     pi_nom = nominal_parameters(mech)
-    best: tuple[float, FourierTrajectory, float, tuple[float, float]] | None = None
+    best: tuple[float, FloatArray, float, tuple[float, float]] | None = None
     worst = 0.0
     evaluations = 0
     for _ in range(starts):
@@ -168,9 +168,9 @@ def design_chain_excitation(
             f"no exciting trajectory of {mech.name} stays in its workspace within "
             f"{qd_max:g} rad/s: raise --qd-max or --period"
         )
-    cond, f, peak_qd, q_range = best
+    cond, coefficients, peak_qd, q_range = best
     return ChainExcitation(
-        mech, FourierTrajectory(period, home, f, periods=periods), cond, worst, peak_qd,
+        mech, FourierTrajectory(period, home, coefficients, periods=periods), cond, worst, peak_qd,
         q_range, evaluations,
     )  # fmt: skip
 

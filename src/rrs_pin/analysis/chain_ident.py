@@ -146,7 +146,7 @@ class ChainFriction:
 def _entry_class(model: ChainModel, e: FrictionEntry) -> str:
     if e.kind != "across":
         return "s"
-    jm = model.pinocchio.joints[e.index]
+    jm = model.pinocchio.joints[e.item]
     prismatic = jm.shortname().startswith("JointModelP")
     actuated = int(jm.idx_v) in set(model.actuated_v.tolist())
     return ("P" if prismatic else "R") if actuated else ("p" if prismatic else "r")
@@ -154,8 +154,8 @@ def _entry_class(model: ChainModel, e: FrictionEntry) -> str:
 
 def _entry_label(model: ChainModel, e: FrictionEntry) -> str:
     if e.kind == "closure":
-        return f"closure{e.index + 1}"
-    return str(model.pinocchio.names[e.index])
+        return f"closure{e.item + 1}"
+    return str(model.pinocchio.names[e.item])
 
 
 def friction_spec_of(mech: Mechanism) -> FrictionSpec | None:
@@ -300,7 +300,7 @@ def chain_regressor(
     for i, e in enumerate(entries):
         if e.kind == "closure":
             continue
-        sub = set(int(j) for j in pm.subtrees[e.index])
+        sub = set(int(j) for j in pm.subtrees[e.item])
         for j in sub:
             msub[i, 10 * (j - 1)] = 1.0
         for c, (fa, fb) in enumerate(model.closure_frames):
@@ -323,14 +323,14 @@ def chain_regressor(
             vis[k, i] = proj
             cou[k, i] = e.arm * proj / np.sqrt(float(w @ w) + e.eps**2)
             if e.kind == "closure":
-                r = model.rows[e.index]
+                r = model.rows[e.item]
                 fmap[k, i, : r.stop - r.start, r] = np.eye(r.stop - r.start)
                 continue
             for c, r in enumerate(model.rows):
                 if side[i, c] != 0.0:
                     fmap[k, i, :, r] += side[i, c] * maps[c]
             if e.kind == "across":
-                axis[k, i] = data.data.oMi[e.index].rotation @ joint_axis(pm.joints[e.index])
+                axis[k, i] = data.data.oMi[e.item].rotation @ joint_axis(pm.joints[e.item])
     gravity = np.array(pm.gravity.linear, dtype=float)
     qd = v[:, act]
     return ChainRegressor(w_all, lam_all, vis, cou, fmap, msub, axis, gravity, qd)

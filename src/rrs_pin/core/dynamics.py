@@ -192,13 +192,13 @@ class FrictionEntry(NamedTuple):
         kind: ``"across"`` (a 1-dof revolute or prismatic joint: the load is the force across
             its axis), ``"force"`` (a spherical tree joint: the load is its force) or
             ``"closure"`` (a ``"3d"`` closure: the load is its closure force).
-        index: the joint id, or the closure index.
+        item: the joint id, or the closure index.
         friction: the joint's friction data.
         eps: its Coulomb smoothing [rad/s or m/s].
     """
 
     kind: str
-    index: int
+    item: int
     friction: JointFriction
     eps: float
 
@@ -239,10 +239,10 @@ def friction_rates(
     """``(w, ∂w/∂q̇_a)`` of a friction entry at the placements in ``data``: the joint's
     relative rate and its map from the actuated rates (``v = G q̇_a``)."""
     if entry.kind == "closure":
-        fa, fb = model.closure_frames[entry.index]
+        fa, fb = model.closure_frames[entry.item]
         jw = (frame_jacobian(model, data, fa) - frame_jacobian(model, data, fb))[3:]
         return jw @ v, jw @ g
-    jm = model.pinocchio.joints[entry.index]
+    jm = model.pinocchio.joints[entry.item]
     iv, nv = jm.idx_v, jm.nv
     return v[iv : iv + nv], g[iv : iv + nv]
 
@@ -275,11 +275,11 @@ def friction_efforts(
     for entry in friction_entries(model, friction):
         w, dw = friction_rates(model, data, entry, v, g)
         if entry.kind == "closure":
-            load = float(np.linalg.norm(lam[model.rows[entry.index]]))  # the kept force rows
+            load = float(np.linalg.norm(lam[model.rows[entry.item]]))  # the kept force rows
         else:
-            f = data.data.f[entry.index]
+            f = data.data.f[entry.item]
             if entry.kind == "across":
-                axis = joint_axis(pm.joints[entry.index])
+                axis = joint_axis(pm.joints[entry.item])
                 load = float(np.linalg.norm(f.linear - (f.linear @ axis) * axis))
             else:
                 load = float(np.linalg.norm(f.linear))
