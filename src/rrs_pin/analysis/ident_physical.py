@@ -219,7 +219,12 @@ def physical_parameters(
     ]
     for b in range(floor.size):
         j = pseudo_inertia(pi_new[10 * b : 10 * b + 10])
-        if float(np.linalg.eigvalsh(j)[0]) < -1e-9 * float(np.max(np.abs(j))):
+        # the solver's feasibility tolerance is absolute in the LMIs' units: relative to the
+        # largest body's pseudo-inertia, not this one's (a light body would be refused for
+        # a rounding error of the solver)
+        size = max(float(np.max(np.abs(pseudo_inertia(pi_new[10 * k : 10 * k + 10]))))
+                   for k in range(floor.size))  # fmt: skip
+        if float(np.linalg.eigvalsh(j)[0]) < -1e-9 * size:
             raise PhysicalSolverError(
                 f"the projection onto physical parameters left body {b + 1} outside by "
                 f"{float(np.linalg.eigvalsh(j)[0]):.3g} (solver status {projection.status})"
