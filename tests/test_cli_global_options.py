@@ -20,9 +20,10 @@ def _repo_root(monkeypatch, request):
 @pytest.mark.parametrize(
     "argv",
     [
-        # statics, wind, budget, size, sun and satellite run on any mechanism
-        # (tests/test_sizing_any_mechanism.py, tests/test_tracking_any_mechanism.py)
-        ["excite", "--out", "x.csv"],
+        # statics, wind, budget, size, sun, satellite, excite and identify run on any mechanism
+        # (tests/test_sizing_any_mechanism.py, tests/test_tracking_any_mechanism.py,
+        # tests/test_identify_any.py)
+        ["calibrate", "--data", "x.csv", "--out", "x.json"],
         ["urdf", "--out", "x.urdf"],
     ],
 )
@@ -30,7 +31,7 @@ def _repo_root(monkeypatch, request):
 def test_closed_form_commands_refuse_a_robot_that_is_not_a_symmetric_3rrs(
     argv, option, capsys, tmp_path
 ):
-    argv = [a if a not in ("x.csv", "x.urdf") else str(tmp_path / a) for a in argv]
+    argv = [a if a not in ("x.csv", "x.json", "x.urdf") else str(tmp_path / a) for a in argv]
     assert main([*option, *argv]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("error: ") and "\n" not in err

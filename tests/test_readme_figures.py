@@ -580,13 +580,14 @@ FIGURES = [
             r"([\d.e-]+) at any `μ ≤ 1e-6`, in (\d+) to (\d+) iterations"
         ),
         _lcaba,
-        # rounding-level gaps to their order of magnitude, lcaba's growing gap at 1e-6 to 2
-        # digits; at 1e-9 and 1e-12 the gap is rounding amplified by 1/μ, and its iteration
+        # rounding-level gaps to their order of magnitude; at μ ≤ 1e-6 lcaba's gap is rounding
+        # amplified by 1/μ, also to its order of magnitude (the full suite gave 3.1e-9 where a
+        # run of this file alone gives 1.9e-9 at 1e-6); its iteration
         # count at 1e-3 sits at a threshold: they move with the last bits of the computation
         # (run after tests/test_certified.py in the same process: 1.6e-6 instead of 3.2e-6 at
         # 1e-9, 7-8 iterations instead of 7; the cause is not traced), so those to their
         # order of magnitude and ±1 iteration
-        rel=(9.0, 9.0, 0.0, 0.0, 0.1, 0.1, 9.0, 9.0, 9.0, 9.0, 9.0, 0.0, 0.0),
+        rel=(9.0, 9.0, 0.0, 0.0, 9.0, 9.0, 9.0, 9.0, 9.0, 9.0, 9.0, 0.0, 0.0),
         abs_=(0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
     ),
     Figure(

@@ -149,7 +149,7 @@ def load_design(args: argparse.Namespace) -> Design:
     if mech.chain is not None:
         raise CliError(
             f"{command} runs on the 3-RRS closed forms, and {mech.name} is not a symmetric "
-            "3-RRS (use igm, dgm, dynamics, simulate, workspace or singularities with --robot)"
+            "3-RRS (the other analyses take --robot: rrs-pin --help)"
         )
     return mech.design
 
