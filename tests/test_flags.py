@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -137,3 +138,17 @@ def test_custom_design_report_is_titled_for_it(tmp_path, monkeypatch):
     assert "0.264575" not in md  # the paper's Z_min belongs to the paper's design
     assert "9.97e-03 |" not in md  # no pseudo-ellipse comparison for another design
     assert "out of this design's reach" in md  # the laws moved to a reachable height
+
+
+@pytest.mark.parametrize("command", ["igm", "statics"])
+def test_a_flagged_robot_pose_is_said_once_and_where_its_flags_are(command, capfd):
+    """A CAD pose beyond its loop file's 45° sphere cone: one warning line, which points at the
+    JSON flags (a single pose writes no CSV), not two."""
+    cad = str(Path(__file__).resolve().parents[1] / "models" / "urdf" / "rrs_cad.urdf")
+    argv = ["--robot", cad, command, "0.5", "0.4", "0.85", "--json"]
+    assert main(argv) == 0
+    out, err = capfd.readouterr()
+    lines = [x for x in err.splitlines() if "outside the real-joint workspace" in x]
+    assert len(lines) == 1, err
+    assert "CSV" not in lines[0] and "45 deg sphere cone" in lines[0], lines[0]
+    assert json.loads(out)["flags"]

@@ -407,7 +407,13 @@ def _robot_report(mech: Any, cfg: np.ndarray, branch: str) -> dict[str, Any]:
     }
 
 
-def _robot_print(args: argparse.Namespace, mech: Any, out: dict[str, Any], what: str) -> int:
+def _robot_print(
+    args: argparse.Namespace,
+    mech: Any,
+    out: dict[str, Any],
+    what: str,
+    sample_warning: bool = True,
+) -> int:
     import numpy as np
 
     cflags, sflags = out.pop("_flags"), out.pop("_sample")
@@ -429,10 +435,14 @@ def _robot_print(args: argparse.Namespace, mech: Any, out: dict[str, Any], what:
         )
     _chain_warning(cflags)
     # the sample flags add the limits and cones; their singularity count repeats cflags'
-    if sflags is not None and (
-        not cflags.near_singularity or bool(np.any(sflags.outside_limits | sflags.outside_cone))
+    if (
+        sample_warning
+        and sflags is not None
+        and (
+            not cflags.near_singularity or bool(np.any(sflags.outside_limits | sflags.outside_cone))
+        )
     ):
-        w = sflags.warning("poses")
+        w = sflags.warning("poses", where="flags in the --json output")
         if w:
             print(w, file=sys.stderr)
     if args.json:

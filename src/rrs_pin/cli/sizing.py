@@ -371,9 +371,8 @@ def _pose(mech: Any, args: argparse.Namespace) -> Any:
 
 def _flag_warning(flags: Any, what: str, tail: str) -> None:
     """One ``warning:`` line on standard error when a pose is flagged."""
-    text = flags.warning(what)
+    text = flags.warning(what, where=None)
     if text is not None:
-        text = text.replace(" (flag columns in the CSV)", "")
         print(f"{text}: {tail}", file=sys.stderr)
 
 
@@ -482,7 +481,7 @@ def _robot_statics(args: argparse.Namespace, mech: Any) -> int:
     legacy = _statics_json(res)  # the keys every mechanism's statics has (q: issue 19's)
     for key in ("model", "tau_Nm", "in_workspace"):
         out[key] = legacy[key]
-    _robot_print(args, mech, out, "statics")
+    _robot_print(args, mech, out, "statics", sample_warning=False)  # said by _single_pose
     if args.json:
         return 0
     for name, tau in out["tau"].items():

@@ -188,8 +188,11 @@ class SampleFlags:
             f"{SINGULARITY_RCOND:g})"
         )
 
-    def warning(self, what: str = "samples") -> str | None:
-        """One line for standard error, or None when no sample is flagged."""
+    def warning(
+        self, what: str = "samples", where: str | None = "flag columns in the CSV"
+    ) -> str | None:
+        """One line for standard error, or None when no sample is flagged; ``where`` says
+        where the per-sample flags are (``None``: nothing said)."""
         n = int(np.count_nonzero(self.flagged))
         if n == 0:
             return None
@@ -215,7 +218,7 @@ class SampleFlags:
             )
         return (
             f"warning: {n} of {self.n_samples} {what} are outside the real-joint workspace or "
-            f"near a singularity: {'; '.join(parts)} (flag columns in the CSV)"
+            f"near a singularity: {'; '.join(parts)}" + (f" ({where})" if where else "")
         )
 
 
