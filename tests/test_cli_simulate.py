@@ -23,7 +23,10 @@ def test_inverse_torques_csv_and_json(tmp_path, capsys) -> None:
     summary = json.loads(capsys.readouterr().out)
     assert summary["max_orientation_error_rad"] < 1e-6
     assert summary["max_closure_residual_m"] < 1e-12
-    assert {"max_phi_error_rad", "max_theta_error_rad", "max_Z_error_m"} <= set(summary)
+    assert {"max_alpha_error_rad", "max_beta_error_rad", "max_Z_error_m"} <= set(summary)
+    # the keys before α, β were the vocabulary, kept with the same values
+    assert summary["max_phi_error_rad"] == summary["max_alpha_error_rad"]
+    assert summary["max_theta_error_rad"] == summary["max_beta_error_rad"]
     lines = out.read_text().splitlines()
     assert lines[0].startswith(HEADER)
     assert len(lines) == 22

@@ -77,6 +77,9 @@ class ClosedLoopReport(NamedTuple):
         r = self.result
         return {
             "max_orientation_error_rad": self.max_orientation_error,
+            "max_alpha_error_rad": self.max_phi_error,
+            "max_beta_error_rad": self.max_theta_error,
+            # the names before α, β were the vocabulary (kept for the readers of the JSON)
             "max_phi_error_rad": self.max_phi_error,
             "max_theta_error_rad": self.max_theta_error,
             "max_Z_error_m": self.max_z_error,

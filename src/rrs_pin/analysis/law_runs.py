@@ -89,6 +89,9 @@ class LawSimulation(NamedTuple):
         dx = np.abs(self.x - self.x_cmd)
         return {
             "max_orientation_error_rad": float(np.max(self.orientation_error)),
+            "max_alpha_error_rad": float(np.max(dx[:, 0])),
+            "max_beta_error_rad": float(np.max(dx[:, 1])),
+            # the names before α, β were the vocabulary (kept for the readers of the JSON)
             "max_phi_error_rad": float(np.max(dx[:, 0])),
             "max_theta_error_rad": float(np.max(dx[:, 1])),
             "max_Z_error_m": float(np.max(dx[:, 2])),
