@@ -316,3 +316,32 @@ def test_flags_of_the_batched_solutions_are_those_of_the_scalar_ones(name: str) 
     np.testing.assert_array_equal(sample.flagged, want.flagged)
     np.testing.assert_allclose(sample.cond_A, want.cond_A, rtol=1e-7)
     np.testing.assert_allclose(sample.joint_limit_margin, want.joint_limit_margin, atol=TOL)
+
+
+def test_a_fast_path_is_continued_in_short_enough_coarse_steps() -> None:
+    """The coarse points of a path are continued one from the other: their stride shrinks until
+    no two are more than PATH_COARSE_STEP apart (a slow path keeps the full stride), and a
+    fast path still gives the sample-by-sample continuation's solutions."""
+    from rrs_pin.core.batch_schedule import PATH_COARSE_STEP, _path_stride
+
+    slow = np.linspace(0.0, 0.1, 400)[:, None]
+    assert _path_stride(slow, 64) == 64
+    fast = np.linspace(0.0, 4.0, 400)[:, None]  # 0.01 per sample
+    s = _path_stride(fast, 64)
+    assert s == 16 and 0.01 * s <= PATH_COARSE_STEP < 0.01 * 2 * s
+    chain = _chain("rrs_paper")
+    data = chain.create_data()
+    home = chain.home(data)
+    x0 = chain.pose(data, home)
+    t = np.linspace(0.0, 1.0, 300)
+    xs = np.tile(x0, (t.size, 1))
+    xs[:, 0] += 0.25 * np.sin(6 * np.pi * t)  # up to 0.016 rad per sample: stride 8-16
+    xs[:, 1] += 0.15 * np.sin(4 * np.pi * t)
+    q_ref, ok_ref = _scalar_path(chain, xs)
+    # (twice these amplitudes leave the workspace in long stretches: the sample after a stretch
+    # is restarted from its solved neighbour or home by the batched path, from the last
+    # solution before the stretch by the scalar one, and the two may then be different
+    # solutions of the same pose; within reachable stretches they agree)
+    sol = solve_grid(chain.chain_model, data, xs, home, wrap=True, seed=(0,))
+    np.testing.assert_array_equal(sol.converged, ok_ref)
+    np.testing.assert_allclose(sol.q[ok_ref], q_ref[ok_ref], atol=TOL, rtol=0.0)

@@ -114,3 +114,47 @@ def test_projection_is_the_nearest_physical_point_in_the_covariance(chain):
     new_f = np.concatenate([fit_f.base, fit_f.friction])
     np.testing.assert_allclose(new_f[fixed], est[fixed], rtol=1e-7, atol=1e-9)
     assert np.all(fit_f.friction >= 0.0) and standard_issues(names, fit_f.standard) == []
+
+
+def _plate(m=0.5, a=0.2, t=0.002, c=0.1):
+    """Standard parameters of a thin plate a × a × t with its centre c from the joint along x."""
+    ixx, iyy, izz = m * (a * a + t * t) / 12, m * (a * a + t * t) / 12, m * (2 * a * a) / 12
+    h = np.array([m * c, 0.0, 0.0])
+    i_o = np.diag([ixx, iyy + m * c * c, izz + m * c * c])  # parallel axis
+    return np.array([m, *h, i_o[0, 0], 0.0, i_o[1, 1], 0.0, 0.0, i_o[2, 2]])
+
+
+def test_a_thin_plate_at_its_nominal_values_is_physical_as_it_is():
+    """A body whose nominal pseudo-inertia has a smallest eigenvalue far below its size (a
+    2 mm plate) is not pushed by the eigenvalue floor: at its nominal values the estimate is
+    returned unchanged, no semidefinite program solved."""
+    plate = _plate()
+    lam = float(np.linalg.eigvalsh(pseudo_inertia(plate))[0])
+    size = float(np.max(np.abs(pseudo_inertia(plate))))
+    assert 0.0 < lam < 0.5e-6 * size  # below half the margin of a typical body (1e-6 size)
+    k_map = np.eye(10)
+    est = np.concatenate([plate, [0.1]])
+    fit = physical_parameters(k_map, plate, np.abs(plate) + 1e-3, plate, est, np.eye(11),
+                              np.arange(11), [f"p{k}" for k in range(11)])  # fmt: skip
+    assert not fit.completed and not fit.projected
+    np.testing.assert_array_equal(fit.standard, plate)
+
+
+def test_a_solver_tolerance_outside_is_repaired_and_a_failure_refused():
+    from rrs_pin.analysis.ident_physical import PhysicalSolverError, _repaired
+
+    plate = _plate()
+    lam = float(np.linalg.eigvalsh(pseudo_inertia(plate))[0])
+    # shift the plate's pseudo-inertia by -(lam + 1e-12) I: J - δI is m - δ and I - 2δ
+    bad = plate.copy()
+    delta = lam + 1e-12
+    bad[0] -= delta
+    bad[[4, 6, 9]] -= 2 * delta
+    assert float(np.linalg.eigvalsh(pseudo_inertia(bad))[0]) < 0.0
+    fixed = _repaired(bad, "test")
+    assert float(np.linalg.eigvalsh(pseudo_inertia(fixed))[0]) >= 0.0
+    assert np.max(np.abs(fixed - bad)) < 1e-10
+    worse = plate.copy()
+    worse[0] = -1.0
+    with pytest.raises(PhysicalSolverError, match="outside"):
+        _repaired(worse, "test")

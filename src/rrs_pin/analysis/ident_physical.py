@@ -36,7 +36,7 @@ from numpy.typing import NDArray
 from rrs_pin.analysis.ident_checks import pseudo_inertia
 from rrs_pin.core.exceptions import RrsPinError
 
-__all__ = ["PhysicalFit", "PhysicalSolverError", "physical_parameters"]
+__all__ = ["PhysicalFit", "PhysicalSolverError", "distance", "physical_parameters"]
 
 FloatArray = NDArray[np.float64]
 
@@ -74,9 +74,10 @@ class PhysicalFit:
     Attributes:
         base, friction, standard: the parameters (equal to the estimate's base and friction
             values unless :attr:`projected`).
-        completed: the standard parameters came from the semidefinite completion (the
-            closest-to-nominal linear completion was not physical).
-        projected: the estimate itself was not physical and was projected.
+        completed: the standard parameters came from the semidefinite completion of the
+            estimate's base parameters (the closest-to-nominal linear one was not physical).
+        projected: the estimate itself was not physical and was projected (base, friction
+            and standard parameters all replaced).
         chi2: Mahalanobis distance of the projection (0 when not projected).
         moved: ``(name, σ moved)`` of the parameters the projection moved by more than 1 σ.
     """
@@ -89,15 +90,6 @@ class PhysicalFit:
     chi2: float = 0.0
     moved: list[tuple[str, float]] = field(default_factory=list)
 
-    def summary(self) -> dict[str, Any]:
-        """The ``fit["physical"]`` entry of an identified model's JSON."""
-        return {
-            "standard_completed_by_sdp": self.completed,
-            "projected": self.projected,
-            "chi2": self.chi2,
-            "moved_sigma": {name: s for name, s in self.moved},
-        }
-
 
 def _bodies_physical(pi: FloatArray, floor: FloatArray) -> bool:
     for b in range(pi.size // 10):
@@ -108,14 +100,59 @@ def _bodies_physical(pi: FloatArray, floor: FloatArray) -> bool:
 
 
 def _floors(pi_nom: FloatArray) -> FloatArray:
-    """Eigenvalue floor per body: :data:`MARGIN` of its nominal pseudo-inertia's size, 0 for a
-    body that is massless in the nominal model."""
+    """Eigenvalue floor per body: :data:`MARGIN` of its nominal pseudo-inertia's size, at most
+    half its nominal smallest eigenvalue (a thin plate's is far below its size), 0 for a body
+    that is massless (or flat) in the nominal model."""
     out = np.zeros(pi_nom.size // 10)
     for b in range(out.size):
         j = pseudo_inertia(pi_nom[10 * b : 10 * b + 10])
-        if float(np.linalg.eigvalsh(j)[0]) > 0.0:
-            out[b] = MARGIN * float(np.max(np.abs(j)))
+        lam = float(np.linalg.eigvalsh(j)[0])
+        if lam > 0.0:
+            out[b] = min(MARGIN * float(np.max(np.abs(j))), 0.5 * lam)
     return out
+
+
+def _repaired(pi: FloatArray, what: str) -> FloatArray:
+    """``pi`` with each body's pseudo-inertia made positive semidefinite where the solver left
+    it a tolerance outside (``J + δ I``: ``m + δ`` and ``2δ`` on the diagonal inertias).
+
+    Raises:
+        PhysicalSolverError: a body outside by more than 1e-7 of the largest body's size (not
+            a tolerance: the solver failed).
+    """
+    out = pi.copy()
+    sizes = [float(np.max(np.abs(pseudo_inertia(pi[10 * b : 10 * b + 10]))))
+             for b in range(pi.size // 10)]  # fmt: skip
+    largest = max(sizes, default=0.0)
+    for b, size in enumerate(sizes):
+        lam = float(np.linalg.eigvalsh(pseudo_inertia(out[10 * b : 10 * b + 10]))[0])
+        if lam >= 0.0:
+            continue
+        if lam < -1e-7 * largest:
+            raise PhysicalSolverError(f"{what} left body {b + 1} outside by {lam:.3g}")
+        delta = -lam + 4.0 * np.finfo(float).eps * max(size, 1e-300)
+        out[10 * b] += delta
+        out[10 * b + np.array([4, 6, 9])] += 2.0 * delta
+    return out
+
+
+def distance(
+    estimate: FloatArray,
+    new: FloatArray,
+    covariance: FloatArray,
+    free: NDArray[np.intp],
+    names: list[str],
+) -> tuple[float, list[tuple[str, float]]]:
+    """χ² of ``new − estimate`` in the covariance of the free parameters, and the parameters
+    moved by more than 1 σ (name, σ moved), the largest first."""
+    std = np.sqrt(np.diag(covariance))
+    moved = [
+        (names[k], float((new[k] - estimate[k]) / std[k]))
+        for k in np.argsort(-np.abs((new - estimate) / np.where(std > 0.0, std, np.inf)))
+        if std[k] > 0.0 and abs(new[k] - estimate[k]) > std[k]
+    ]
+    d = (new - estimate)[free]
+    return float(d @ np.linalg.solve(covariance[np.ix_(free, free)], d)), moved
 
 
 def _solve(problem: Any) -> None:
@@ -186,7 +223,7 @@ def physical_parameters(
         completion = cp.Problem(cp.Minimize(closeness), [same_base, *lmis])
         _solve(completion)
         if completion.status == cp.OPTIMAL and u.value is not None:
-            pi_c = pi_nom + scale * np.asarray(u.value)
+            pi_c = _repaired(pi_nom + scale * np.asarray(u.value), "the completion")
             return PhysicalFit(base.copy(), friction.copy(), pi_c, completed=True)
     t_scale = np.maximum(np.abs(friction), 1e-3)
     v = cp.Variable(friction.size)
@@ -208,29 +245,8 @@ def physical_parameters(
     _solve(projection)
     if projection.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or u.value is None:
         raise PhysicalSolverError(f"the projection onto physical parameters: {projection.status}")
-    pi_new = pi_nom + scale * np.asarray(u.value)
+    pi_new = _repaired(pi_nom + scale * np.asarray(u.value), "the projection")
     th_new = np.maximum(t_scale * np.asarray(v.value), 0.0)
     new = np.concatenate([k_map @ pi_new, th_new])
-    std = np.sqrt(np.diag(covariance))
-    moved = [
-        (names[k], float((new[k] - estimate[k]) / std[k]))
-        for k in np.argsort(-np.abs((new - estimate) / np.where(std > 0.0, std, np.inf)))
-        if std[k] > 0.0 and abs(new[k] - estimate[k]) > std[k]
-    ]
-    for b in range(floor.size):
-        j = pseudo_inertia(pi_new[10 * b : 10 * b + 10])
-        # the solver's feasibility tolerance is absolute in the LMIs' units: relative to the
-        # largest body's pseudo-inertia, not this one's (a light body would be refused for
-        # a rounding error of the solver)
-        size = max(float(np.max(np.abs(pseudo_inertia(pi_new[10 * k : 10 * k + 10]))))
-                   for k in range(floor.size))  # fmt: skip
-        if float(np.linalg.eigvalsh(j)[0]) < -1e-9 * size:
-            raise PhysicalSolverError(
-                f"the projection onto physical parameters left body {b + 1} outside by "
-                f"{float(np.linalg.eigvalsh(j)[0]):.3g} (solver status {projection.status})"
-            )
-    d = (new - estimate)[free]
-    return PhysicalFit(
-        new[:nb], th_new, pi_new, completed=True, projected=True,
-        chi2=float(d @ np.linalg.solve(c_free, d)), moved=moved,
-    )  # fmt: skip
+    chi2_value, moved = distance(estimate, new, covariance, free, names)
+    return PhysicalFit(new[:nb], th_new, pi_new, projected=True, chi2=chi2_value, moved=moved)

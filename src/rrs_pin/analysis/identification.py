@@ -23,10 +23,12 @@ nominal values and named in a warning.
 Physical consistency (:mod:`rrs_pin.analysis.ident_physical`): the model written has friction
 coefficients ``≥ 0`` and standard parameters that are a rigid body each (pseudo-inertia
 ``⪰ 0``). When the closest-to-nominal completion is not physical, a semidefinite completion of
-the same base parameters replaces it; when the estimate itself is not physical, it is projected
-on the physical set in its own covariance, and a warning gives the distance when the data had
-to be overruled by more than :data:`~rrs_pin.analysis.ident_checks.SIGNIFICANCE` σ. The fit
-statistics are those of the model written.
+the same base parameters replaces it. When the estimate itself is not physical, the constrained
+least squares replaces it, with the loads iterated (:data:`PHYSICAL_ITERATIONS`); a warning
+gives its distance χ² to the least squares at the same loads, in the covariance, when a
+parameter moved by more than :data:`~rrs_pin.analysis.ident_checks.SIGNIFICANCE` σ. The
+residuals reported are those of the model written (σ, the covariance and the condition
+numbers: the unconstrained fit's).
 """
 
 from __future__ import annotations
@@ -138,6 +140,9 @@ def _hac_lag(data: PreparedData) -> int:
 
 PHYSICAL_ITERATIONS = 8
 """Load iterations of the constrained least squares, when the estimate is not physical."""
+
+PHYSICAL_TOL = 1e-2
+"""Change of every parameter, in its standard deviations, that ends those iterations."""
 
 OFFSET_ITERATIONS = 4
 """Load iterations of the offset test's augmented fit."""
@@ -394,36 +399,55 @@ def fit_parameters(
     rms_unconstrained = float(np.sqrt(np.mean(resid**2)))
     scale = prob.scale
     phys = physical_parameters(base.K, pi_nom, scale, pi, est, cov, free, names, metric=a_w.T @ a_w)
-    for _ in range(PHYSICAL_ITERATIONS if phys.projected else 0):
-        # constrained least squares at the loads of the projected parameters, until they settle
-        phi = prob.phi_of(phys.standard)
-        a_full = np.concatenate([w_b, phi], axis=-1)
-        rhs = tau - a_full[..., fixed] @ x_nom[fixed]
-        a_w = (a_full[..., free] / sigma[None, :, None]).reshape(n_a * n, -1)
-        ls = x_nom.copy()
-        ls[free] = np.linalg.lstsq(a_w, (rhs / sigma).reshape(-1), rcond=None)[0]
-        pi_ls = pi_nom + k_pinv @ (ls[:nb] - pb_nom)
-        before = np.concatenate([phys.base, phys.friction])
-        phys = physical_parameters(
-            base.K, pi_nom, scale, pi_ls, ls, cov, free, names, metric=a_w.T @ a_w
-        )
-        after = np.concatenate([phys.base, phys.friction])
-        if np.max(np.abs(after - before) / (np.abs(after) + 1e-6)) < 1e-6:
-            break
-    if phys.completed:
+    replaced, projected, settled = phys.completed or phys.projected, phys.projected, True
+    if phys.projected:
+        settled = False
+        for _ in range(PHYSICAL_ITERATIONS):
+            # constrained least squares at the loads of the physical parameters, until they
+            # settle (the last pass may find the least squares physical: then it is written)
+            phi = prob.phi_of(phys.standard)
+            a_full = np.concatenate([w_b, phi], axis=-1)
+            rhs = tau - a_full[..., fixed] @ x_nom[fixed]
+            a_w = (a_full[..., free] / sigma[None, :, None]).reshape(n_a * n, -1)
+            ls = x_nom.copy()
+            ls[free] = np.linalg.lstsq(a_w, (rhs / sigma).reshape(-1), rcond=None)[0]
+            pi_ls = pi_nom + k_pinv @ (ls[:nb] - pb_nom)
+            before = np.concatenate([phys.base, phys.friction])
+            phys = physical_parameters(
+                base.K, pi_nom, scale, pi_ls, ls, cov, free, names, metric=a_w.T @ a_w
+            )
+            projected |= phys.projected
+            after = np.concatenate([phys.base, phys.friction])
+            # settled in the parameters' own uncertainty (a coefficient held at 0 by its bound
+            # moves at the solver's precision, which no relative test would call settled)
+            change_p = float(np.max(np.abs(after - before)[free] / std[free]))
+            if change_p < PHYSICAL_TOL:
+                settled = True
+                break
+        if not settled:
+            flags.append(
+                "the physically consistent fit did not settle: parameter change "
+                f"{change_p:.3g} σ after {PHYSICAL_ITERATIONS} load iterations (tolerance "
+                f"{PHYSICAL_TOL:g} σ)"
+            )
+    if replaced:
         est = np.concatenate([phys.base, phys.friction])
         pi = phys.standard
         phi = prob.phi_of(pi)
         a_full = np.concatenate([w_b, phi], axis=-1)
         tau_fit = a_full @ est
         resid = tau - tau_fit
-    if phys.projected and phys.moved and abs(phys.moved[0][1]) > SIGNIFICANCE:
-        moved = ", ".join(f"{name} {s:+.1f}σ" for name, s in phys.moved[:4])
+    # the cost of the constraints: the written parameters against the least squares at the
+    # same loads (the last pass); the loads' own change is not the data being overruled
+    chi2, moved_by = (phys.chi2, phys.moved) if phys.projected else (0.0, [])
+    if projected and moved_by and abs(moved_by[0][1]) > SIGNIFICANCE:
+        moved = ", ".join(f"{name} {s:+.1f}σ" for name, s in moved_by[:4])
         flags.append(
             "the unconstrained fit is not physical ("
             + ("; ".join(issues) or "beyond its uncertainty")
             + "): the model "
-            f"written is the nearest physically consistent one (χ² = {phys.chi2:.3g} over "
+            f"written is the nearest physically consistent one (χ² = {chi2:.3g} from the least "
+            f"squares at the same loads, over "
             f"{free.size} parameters; moved: {moved}; RMS residual {rms_unconstrained:.4g} → "
             f"{float(np.sqrt(np.mean(resid**2))):.4g} N·m). A large χ² means the model does "
             "not fit the record: calibrate the geometry first (rrs-pin calibrate), check the "
@@ -452,7 +476,14 @@ def fit_parameters(
         "decimation": list(data.decimation),
         "notes": list(data.notes),
         "last_relative_change": change,
-        "physical": phys.summary() | {"rms_residual_unconstrained_Nm": rms_unconstrained},
+        "physical": {
+            "standard_completed_by_sdp": bool(phys.completed),
+            "projected": bool(projected),
+            "settled": settled,
+            "chi2": chi2,  # from the least squares at the same loads, in its covariance
+            "moved_sigma": dict(moved_by),
+            "rms_residual_unconstrained_Nm": rms_unconstrained,
+        },
         "flags": flags,
     }
     return FitOutcome(est, std, cov, pi, [names[k] for k in fixed], fit, tau_fit, tau_nominal)

@@ -120,7 +120,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         type=positive_int,
         default=600,
         metavar="N",
-        help="optimiser evaluations per start (default 600)",
+        help="optimiser evaluations per start (default 600; the 3-RRS's optimiser: on another "
+        "mechanism excite takes the best of 6 seeded starts and does not use it)",
     )
     e.add_argument("--seed", type=int, default=0, help="random starts seed (default 0)")
     e.add_argument("--json", action="store_true", help="print the figures as JSON")

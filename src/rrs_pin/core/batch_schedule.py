@@ -115,6 +115,24 @@ class _Grid:
             getattr(out, f)[idx] = getattr(sol, f)
 
 
+PATH_COARSE_STEP = 0.25
+"""Largest change of a main coordinate [rad or m] between two coarse points of a path: the
+coarse points are continued one from the other, and a longer jump could land the Newton
+iterations on another assembly branch where the sample-by-sample continuation would not."""
+
+
+def _path_stride(flat: FloatArray, big: int) -> int:
+    """``big`` halved until no two coarse points of the path are more than
+    :data:`PATH_COARSE_STEP` apart in any coordinate."""
+    finite = np.where(np.isfinite(flat), flat, 0.0)
+    while big > 1:
+        jumps = np.abs(finite[big:] - finite[:-big]) if flat.shape[0] > big else np.zeros(1)
+        if float(np.max(jumps, initial=0.0)) <= PATH_COARSE_STEP:
+            break
+        big //= 2
+    return big
+
+
 def _stride(shape: tuple[int, ...], cap: int) -> int:
     """The coarsest stride of the refinement: a power of two, at most ``cap`` and at most
     half of the shortest axis (axes of one point do not count)."""
@@ -157,7 +175,8 @@ def solve_grid(
             ``check_limits=False`` result); neighbours start from the wrapped ones.
         skip_nonfinite: leave non-finite poses unsolved (not converged, NaN).
         stride: coarsest stride (a power of two; default up to 64, at most half the
-            shortest axis); 1: every point by waves.
+            shortest axis, and on a path at most what keeps consecutive coarse points
+            :data:`PATH_COARSE_STEP` apart); 1: every point by waves.
     """
     xx = np.asarray(xs, dtype=float)
     shape = tuple(int(n) for n in xx.shape[:-1])
@@ -170,6 +189,8 @@ def solve_grid(
         return grid.out
     finite = np.all(np.isfinite(flat), axis=1) if skip_nonfinite else np.ones(n, dtype=bool)
     big = _stride(shape, 64) if stride is None else max(1, int(stride))
+    if stride is None and len([m for m in shape if m > 1]) == 1:  # a path: bounded jumps
+        big = _path_stride(flat, big)
     index = np.indices(shape).reshape(len(shape), -1)
     strides = np.array([int(np.prod(shape[a + 1 :], dtype=int)) for a in range(len(shape))])
     coarse = np.flatnonzero(np.all(index % big == 0, axis=0))
