@@ -2,7 +2,8 @@
 each pose of a path or a grid starts from, and which poses form one batch.
 
 The schedule (:func:`solve_grid`; a path is a grid of one axis) solves a coarse subgrid first
-(every 64th sample of a path in sequence, each from the previous one; the coarse points of a
+(every 64th sample of a path in sequence, each from the previous one, a shorter stride while
+coarse samples are more than :data:`PATH_COARSE_STEP` apart; the coarse points of a
 grid by waves from the point nearest the start pose), then halves the stride down to 1, one
 axis after the other: every new point lies between two solved neighbours and all the points
 of a level are one batch. A pose that fails from its neighbours is retried from the fallback
